@@ -1,0 +1,230 @@
+"""An annealing run of one character, end to end: anneal, log, save the best policy.
+
+``run_anneal(settings)`` builds the character, its episode runner and the
+annealer, then loops ask -> simulate -> tell, with a progress bar. It writes into
+``settings.out``:
+
+- ``anneal.csv``: one row per iteration (iteration, temperature, fitness,
+  best_fitness, accepted, candidate_fitness), flushed as it goes;
+- ``policy.json``: the best parameters so far, rewritten atomically every
+  ``save_every`` iterations and at the end;
+- ``anneal.png``: fitness and temperature against iteration (paper, Figure 3),
+  when matplotlib is installed (``pip install 'sim2real[viz]'``).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from sim2real.anneal.annealer import Annealer, AnnealResult, LogRow
+from sim2real.anneal.schedule import Schedule
+from sim2real.errors import ConfigError
+from sim2real.policy.policy_file import save_policy
+from sim2real.sim.character import Character, load_character, make_policy
+from sim2real.sim.rollout import EpisodeRunner
+
+CSV_COLUMNS = ("iteration", "temperature", "fitness", "best_fitness", "accepted", "candidate_fitness")
+
+
+@dataclass(frozen=True)
+class AnnealSettings:
+    """One run's settings. ``None`` means: take it from the character's task.toml.
+
+    Attributes:
+        candidates: candidates simulated at once (look-ahead, see Annealer); the
+            result does not depend on it.
+        threads: MuJoCo worker threads (0: all CPUs).
+        save_every: iterations between policy.json checkpoints.
+    """
+
+    character: str
+    out: Path
+    seed: int = 0
+    iterations: int | None = None
+    episode_seconds: float | None = None
+    terrain: str = "flat"
+    terrain_seed: int = 0
+    t_initial: float | None = None
+    t_final: float | None = None
+    rate: float | None = None
+    moves: int | None = None
+    fitness_scale: float | None = None
+    candidates: int = 2
+    threads: int = 0
+    save_every: int = 500
+    command: str = ""
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+
+def prepare_out_dir(out: Path, force: bool = False) -> None:
+    """Create ``out``; refuse a non-empty one unless ``force``, and an unwritable one."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a directory; choose another --out")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise ConfigError(
+            f"--out {out}: directory exists and is not empty; choose another --out, or pass "
+            "--force to overwrite its files"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create the directory ({exc.strerror})") from exc
+    if not os.access(out, os.W_OK):
+        raise ConfigError(f"--out {out}: directory is not writable; choose another --out")
+
+
+def make_schedule(character: Character, settings: AnnealSettings) -> Schedule:
+    """The task's schedule with the command line's overrides applied."""
+    cfg = character.config.anneal
+
+    def pick(value: Any, default: Any) -> Any:
+        return default if value is None else value
+
+    try:
+        return Schedule(
+            t_initial=pick(settings.t_initial, cfg.t_initial),
+            t_final=pick(settings.t_final, cfg.t_final),
+            rate=pick(settings.rate, cfg.rate),
+            moves_per_iteration=pick(settings.moves, cfg.moves_per_iteration),
+            fitness_scale=pick(settings.fitness_scale, cfg.fitness_scale),
+        )
+    except ValueError as exc:
+        raise ConfigError(f"annealing schedule: {exc}") from exc
+
+
+def step_constants(character: Character) -> np.ndarray:
+    """k per parameter, from the task's ``[anneal.step]`` table, by parameter group."""
+    step = character.config.anneal.step
+    return np.array([step[group] for group in character.controller.space.groups])
+
+
+def _write_rows(writer: Any, rows: list[LogRow]) -> None:
+    for row in rows:
+        writer.writerow(
+            [
+                row.iteration,
+                repr(row.temperature),
+                repr(row.fitness),
+                repr(row.best_fitness),
+                int(row.accepted),
+                repr(row.candidate_fitness),
+            ]
+        )
+
+
+def run_anneal(settings: AnnealSettings, progress: bool = True) -> AnnealResult:
+    """Anneal ``settings.character`` and write the run's files into ``settings.out``."""
+    character = load_character(settings.character, settings.terrain, settings.terrain_seed)
+    schedule = make_schedule(character, settings)
+    seconds = settings.episode_seconds or character.config.episode_seconds
+    space = character.controller.space
+    if schedule.moves_per_iteration > space.size:
+        raise ConfigError(
+            f"--moves {schedule.moves_per_iteration}: the controller has only {space.size} "
+            "parameters"
+        )
+    n_candidates = max(1, int(settings.candidates))
+    runner = EpisodeRunner(
+        character.scene,
+        character.controller,
+        character.task,
+        character.config.control_dt,
+        character.config.n_substeps,
+        n_sims=n_candidates,
+        n_threads=settings.threads,
+    )
+    x0 = character.controller.initial_params(np.random.default_rng([settings.seed, 0]))
+    annealer = Annealer(
+        space, step_constants(character), schedule, settings.seed, x0, settings.iterations
+    )
+    total = annealer.max_iterations
+    provenance = {
+        "command": settings.command,
+        "seed": settings.seed,
+        "schedule": asdict(schedule),
+        "iterations": total,
+        "episode_seconds": seconds,
+        "terrain": settings.terrain,
+        "terrain_seed": settings.terrain_seed,
+    }
+    out = Path(settings.out)
+    started = time.monotonic()
+
+    def checkpoint() -> None:
+        result = annealer.result()
+        save_policy(
+            make_policy(
+                character,
+                result.xbest,
+                {
+                    **provenance,
+                    "iterations_done": result.iterations,
+                    "best_fitness": result.fbest,
+                    "evaluations": result.evaluations,
+                    "wall_seconds": round(time.monotonic() - started, 1),
+                },
+            ),
+            out / "policy.json",
+        )
+
+    bar = tqdm(
+        total=total,
+        desc=f"anneal {character.name}",
+        unit="it",
+        disable=not progress,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        mininterval=1.0,
+    )
+    diverged = 0
+    with open(out / "anneal.csv", "w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(CSV_COLUMNS)
+        last_saved = 0
+        while not annealer.stop():
+            candidates = annealer.ask(n_candidates)
+            episodes = runner.run(candidates, seconds)
+            diverged += int(episodes.score.diverged.sum())
+            rows = annealer.tell(episodes.score.fitness)
+            _write_rows(writer, rows)
+            handle.flush()
+            done = rows[-1].iteration
+            bar.update(done - bar.n)
+            bar.set_postfix(
+                T=f"{rows[-1].temperature:.4f}",
+                fitness=f"{annealer.f:.3f}",
+                best=f"{annealer.fbest:.3f}",
+                diverged=diverged,
+                refresh=False,
+            )
+            if done - last_saved >= settings.save_every:
+                checkpoint()
+                last_saved = done
+    bar.close()
+    checkpoint()
+    _try_plot(out)
+    result = annealer.result()
+    return result
+
+
+def _try_plot(out: Path) -> None:
+    try:
+        from sim2real.viz.plots import plot_anneal
+    except ImportError:
+        print(
+            "anneal.png skipped: matplotlib is not installed (pip install 'sim2real[viz]'); "
+            f"draw it later with `sim2real plot {out}`",
+            file=sys.stderr,
+        )
+        return
+    plot_anneal(out / "anneal.csv", out / "anneal.png")

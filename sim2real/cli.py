@@ -1,0 +1,292 @@
+"""The ``sim2real`` command line: argparse subcommands; ``main(argv) -> int``.
+
+Exit status: 0 success, 1 unexpected failure, 2 usage or configuration error
+(bad flags, unknown names, malformed files, a policy for another model).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from sim2real import __version__
+from sim2real.errors import ConfigError, PolicyMismatchError, Sim2RealError
+
+EXIT_USAGE = 2
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from exc
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from exc
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from exc
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _default_candidates() -> int:
+    return max(1, min(os.cpu_count() or 1, 4))
+
+
+def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--iterations", type=_positive_int, default=None,
+                        help="stop after N iterations (default: the whole schedule, until T "
+                        "reaches --t-final: 34,536 iterations for the spider)")
+    parser.add_argument("--seed", type=_non_negative_int, default=0,
+                        help="the run's only source of randomness (default 0)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="run directory to create (default runs/<character>-seed<S>); "
+                        "an existing non-empty one is refused unless --force")
+    parser.add_argument("--force", action="store_true",
+                        help="write into an existing non-empty --out")
+    parser.add_argument("--episode-seconds", type=_positive_float, default=None,
+                        help="episode length [s] (default: task.toml, 10 s for the spider)")
+    parser.add_argument("--terrain", default="flat",
+                        help="flat, rough or obstacles (default flat)")
+    parser.add_argument("--terrain-seed", type=_non_negative_int, default=0,
+                        help="layout seed of a rough or obstacle terrain (default 0)")
+    sched = parser.add_argument_group("schedule (defaults from task.toml [anneal])")
+    sched.add_argument("--t-initial", type=_positive_float, help="start temperature (1.0)")
+    sched.add_argument("--t-final", type=_positive_float, help="final temperature (0.001)")
+    sched.add_argument("--rate", type=_positive_float,
+                       help="T is multiplied by this each iteration (0.9998)")
+    sched.add_argument("--moves", type=_positive_int,
+                       help="parameters perturbed per iteration, M (4)")
+    sched.add_argument("--fitness-scale", type=_positive_float,
+                       help="s in the acceptance probability exp(delta / (T s)) (0.05 m)")
+    perf = parser.add_argument_group("speed (never changes the result)")
+    perf.add_argument("--candidates", type=_positive_int, default=_default_candidates(),
+                      help="candidates simulated at once, assuming the earlier ones are "
+                      f"rejected (default {_default_candidates()}: CPUs, at most 4)")
+    perf.add_argument("--threads", type=_non_negative_int, default=0,
+                      help="MuJoCo worker threads (default 0: all CPUs)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sim2real",
+        description="Anneal PD-target locomotion controllers in MuJoCo (the spider of Poyart "
+        "2010 and friends), evaluate them, and carry them onto Dynamixel servos.",
+    )
+    parser.add_argument("--version", action="version", version=f"sim2real {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    anneal = sub.add_parser(
+        "anneal",
+        help="learn a controller by simulated annealing",
+        description="Anneal a character's controller with the schedule of the paper "
+        "(section 5). Writes DIR/policy.json (best so far, refreshed as it goes), "
+        "DIR/anneal.csv and DIR/anneal.png.",
+    )
+    anneal.add_argument("character", help="a bundled character (spider) or a model folder")
+    _add_anneal_flags(anneal)
+
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="run a policy file and report the distance walked and falls",
+        description="Run a policy for --trials episodes from the home keyframe (plus small "
+        "joint noise) and report distances [m] and falls.",
+    )
+    evaluate.add_argument("policy", type=Path, help="a policy.json")
+    evaluate.add_argument("--terrain", default="flat", help="flat, rough or obstacles")
+    evaluate.add_argument("--trials", type=_positive_int, default=5, help="episodes (default 5)")
+    evaluate.add_argument("--seed", type=_non_negative_int, default=1000,
+                          help="seed of the trials' noise and terrains (default 1000: "
+                          "not a terrain seed used in training)")
+    evaluate.add_argument("--seconds", type=_positive_float, default=None,
+                          help="episode length [s] (default: the task's, 10 s for the spider)")
+    evaluate.add_argument("--threads", type=_non_negative_int, default=0,
+                          help="MuJoCo worker threads (default 0: all CPUs)")
+    evaluate.add_argument("--json", action="store_true", help="print one JSON object")
+
+    demo = sub.add_parser(
+        "demo",
+        help="the quick start: a short spider anneal, then its evaluation",
+        description="Anneal the spider for a few hundred iterations with a schedule "
+        "compressed to fit them (a few minutes on 2 cores), write policy.json and "
+        "anneal.png, then evaluate the result and the shipped policy.",
+    )
+    demo.add_argument("--out", type=Path, default=Path("runs/demo"),
+                      help="run directory (default runs/demo; replaced if it holds a demo)")
+    demo.add_argument("--iterations", type=_positive_int, default=300,
+                      help="iterations (default 300)")
+    demo.add_argument("--seed", type=_non_negative_int, default=7, help="seed (default 7)")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    plot = sub.add_parser("plot", help="(re)draw DIR/anneal.png from DIR/anneal.csv")
+    plot.add_argument("run_dir", type=Path, help="a run directory")
+
+    sub.add_parser("characters", help="list the bundled characters and terrains")
+    return parser
+
+
+def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from sim2real.anneal.run import AnnealSettings, prepare_out_dir, run_anneal
+    from sim2real.characters import character_dir
+    from sim2real.sim.terrain import check_terrain
+
+    character_dir(args.character)
+    check_terrain(args.terrain)
+    out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
+    prepare_out_dir(out, args.force)
+    settings = AnnealSettings(
+        character=args.character,
+        out=out,
+        seed=args.seed,
+        iterations=args.iterations,
+        episode_seconds=args.episode_seconds,
+        terrain=args.terrain,
+        terrain_seed=args.terrain_seed,
+        t_initial=args.t_initial,
+        t_final=args.t_final,
+        rate=args.rate,
+        moves=args.moves,
+        fitness_scale=args.fitness_scale,
+        candidates=args.candidates,
+        threads=args.threads,
+        command=shlex.join(["sim2real", *argv]),
+    )
+    started = time.monotonic()
+    result = run_anneal(settings, progress=not args.quiet)
+    print(
+        f"best fitness {result.fbest:.4f} after {result.iterations} iterations "
+        f"({result.evaluations} episodes, {time.monotonic() - started:.0f} s); wrote "
+        f"{out / 'policy.json'}, {out / 'anneal.csv'}, {out / 'anneal.png'}"
+    )
+    return 0
+
+
+def _print_evaluation(summary: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(summary))
+        return
+    print(
+        f"{summary['character']} on {summary['terrain']}, {summary['trials']} trials of "
+        f"{summary['seconds']:g} s: distance mean {summary['distance_mean_m']:.3f} m "
+        f"(min {summary['distance_min_m']:.3f}, max {summary['distance_max_m']:.3f}), "
+        f"falls {summary['falls']}, diverged {summary['diverged']}"
+    )
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from sim2real.sim.evaluate import evaluate_policy
+
+    evaluation = evaluate_policy(
+        args.policy, args.terrain, args.trials, args.seed, args.seconds, args.threads
+    )
+    _print_evaluation(evaluation.summary(), args.json)
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from sim2real.anneal.run import AnnealSettings, prepare_out_dir, run_anneal
+    from sim2real.characters import character_dir
+    from sim2real.sim.evaluate import evaluate_policy
+
+    out: Path = args.out
+    is_old_demo = (out / "anneal.csv").is_file() or not out.exists()
+    prepare_out_dir(out, force=is_old_demo)
+    # compress the schedule so that T still falls from 1.0 to 0.001 in the demo's iterations
+    rate = 0.001 ** (1.0 / args.iterations)
+    command = ["sim2real", "anneal", "spider", "--iterations", str(args.iterations),
+               "--seed", str(args.seed), "--rate", repr(rate), "--episode-seconds", "4",
+               "--out", str(out)]
+    print(f"demo: {shlex.join(command)}", file=sys.stderr)
+    settings = AnnealSettings(
+        character="spider", out=out, seed=args.seed, iterations=args.iterations,
+        episode_seconds=4.0, rate=rate, candidates=_default_candidates(),
+        command=shlex.join(command),
+    )
+    result = run_anneal(settings, progress=not args.quiet)
+    print(f"demo anneal: best fitness {result.fbest:.3f} in 4 s episodes; wrote "
+          f"{out / 'policy.json'} and {out / 'anneal.png'}")
+    _print_evaluation(evaluate_policy(out / "policy.json", trials=3).summary(), False)
+    shipped = character_dir("spider") / "policy.json"
+    if shipped.is_file():
+        print("the shipped policy (full schedule):")
+        _print_evaluation(evaluate_policy(shipped, trials=3).summary(), False)
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    try:
+        from sim2real.viz.plots import plot_anneal
+    except ImportError as exc:
+        raise ConfigError("plotting needs matplotlib: pip install 'sim2real[viz]'") from exc
+    plot_anneal(args.run_dir / "anneal.csv", args.run_dir / "anneal.png")
+    print(f"wrote {args.run_dir / 'anneal.png'}")
+    return 0
+
+
+def _characters() -> int:
+    from sim2real.characters import available_characters
+    from sim2real.sim.terrain import terrain_names
+
+    print("characters:", ", ".join(available_characters()))
+    print("terrains:", ", ".join(terrain_names()))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI with ``argv`` (default: sys.argv[1:]); returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        if args.command == "anneal":
+            return _anneal(args, argv)
+        if args.command == "evaluate":
+            return _evaluate(args)
+        if args.command == "demo":
+            return _demo(args)
+        if args.command == "plot":
+            return _plot(args)
+        if args.command == "characters":
+            return _characters()
+    except (ConfigError, PolicyMismatchError) as exc:
+        print(f"sim2real {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except Sim2RealError as exc:
+        print(f"sim2real {args.command}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"sim2real {args.command}: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command}")
+    return EXIT_USAGE
+
+
+def entry_point() -> None:
+    """Console-script entry: ``sys.exit(main())``."""
+    sys.exit(main())

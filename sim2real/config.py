@@ -1,0 +1,286 @@
+"""task.toml -> frozen, validated dataclasses.
+
+Every error names the file and the key (``models/spider/task.toml: [anneal] rate``)
+and says what a valid value looks like. Unknown keys are refused, so a typo is
+caught on the desk, not on the robot.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sim2real.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file; a syntax error names the file, line and column."""
+    try:
+        with open(path, "rb") as handle:
+            return tomllib.load(handle)
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{path}: file not found") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: malformed TOML: {exc}") from exc
+
+
+class TomlTable:
+    """One TOML table being read: hands out keys, checks types, refuses leftovers."""
+
+    def __init__(self, path: Path, name: str, data: Any) -> None:
+        if not isinstance(data, dict):
+            raise ConfigError(f"{path}: [{name}] must be a table")
+        self.path, self.name, self.data = path, name, dict(data)
+
+    def where(self, key: str) -> str:
+        return f"{self.path}: [{self.name}] {key}"
+
+    def table(self, key: str, required: bool = True) -> TomlTable:
+        sub = f"{self.name}.{key}"
+        if key not in self.data:
+            if required:
+                raise ConfigError(f"{self.path}: missing table [{sub}]")
+            return TomlTable(self.path, sub, {})
+        return TomlTable(self.path, sub, self.data.pop(key))
+
+    def _get(self, key: str, default: Any) -> Any:
+        if key in self.data:
+            return self.data.pop(key)
+        if default is _REQUIRED:
+            raise ConfigError(f"{self.where(key)}: missing key")
+        return default
+
+    def string(self, key: str, default: Any = None) -> str:
+        value = self._get(key, _REQUIRED if default is None else default)
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"{self.where(key)}: expected a non-empty string, got {value!r}")
+        return value
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        low: float = -math.inf,
+        high: float = math.inf,
+        positive: bool = False,
+    ) -> float:
+        value = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{self.where(key)}: expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value) or value < low or value > high or (positive and value <= 0):
+            bound = "> 0" if positive else f"in [{low}, {high}]"
+            raise ConfigError(f"{self.where(key)}: {value} is out of range; expected {bound}")
+        return value
+
+    def integer(self, key: str, default: int | None = None, low: int = 0) -> int:
+        value = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"{self.where(key)}: expected an integer >= {low}, got {value!r}")
+        return value
+
+    def boolean(self, key: str, default: bool) -> bool:
+        value = self._get(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{self.where(key)}: expected true or false, got {value!r}")
+        return value
+
+    def pair(self, key: str, default: tuple[float, float] | None = None) -> tuple[float, float]:
+        value = self._get(key, _REQUIRED if default is None else list(default))
+        ok = (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        )
+        if not ok or value[0] > value[1]:
+            raise ConfigError(
+                f"{self.where(key)}: expected [low, high] with low <= high, got {value!r}"
+            )
+        return float(value[0]), float(value[1])
+
+    def finish(self) -> None:
+        """Refuse any key nobody asked for (usually a typo)."""
+        if self.data:
+            keys = ", ".join(sorted(self.data))
+            raise ConfigError(f"{self.path}: [{self.name}] has unknown key(s): {keys}")
+
+
+_REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller type and hyper-parameters (the FDC's K and f)."""
+
+    type: str
+    harmonics: int
+    frequency_hz: float
+    anneal_frequency: bool
+    frequency_range_hz: tuple[float, float]
+    init_amplitude: float
+
+
+@dataclass(frozen=True)
+class AnnealConfig:
+    """The annealing schedule of the paper's section 5 and its step sizes."""
+
+    t_initial: float
+    t_final: float
+    rate: float
+    moves_per_iteration: int
+    fitness_scale: float
+    step: dict[str, float]
+
+
+@dataclass(frozen=True)
+class FitnessConfig:
+    """Which task scores the episode and the weights of its penalty terms."""
+
+    type: str
+    lateral_penalty: float
+    flip_penalty: float
+    flip_up_z: float
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Everything a character's task.toml says, validated.
+
+    Attributes:
+        path: the task.toml file.
+        folder: the character's model folder.
+        control_dt: control period [s]. sim_dt: physics step [s].
+        episode_seconds: default episode length [s].
+        terrains: per-terrain parameter tables, by terrain name.
+    """
+
+    path: Path
+    folder: Path
+    name: str
+    scene_file: Path
+    model_file: Path
+    root_body: str
+    home_keyframe: str
+    control_dt: float
+    sim_dt: float
+    episode_seconds: float
+    controller: ControllerConfig
+    anneal: AnnealConfig
+    fitness: FitnessConfig
+    init_noise_rad: float
+    terrains: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    @property
+    def n_substeps(self) -> int:
+        """Physics steps per control step."""
+        return round(self.control_dt / self.sim_dt)
+
+
+STEP_GROUPS = ("offset", "amplitude", "phase", "frequency")
+
+
+def load_task(folder: Path) -> TaskConfig:
+    """Read and validate ``folder/task.toml``."""
+    path = folder / "task.toml"
+    root = TomlTable(path, "", read_toml(path))
+
+    character = root.table("character")
+    name = character.string("name")
+    scene_file = folder / character.string("scene", "scene.xml")
+    model_file = folder / character.string("model", f"{name}.xml")
+    for key, file in (("scene", scene_file), ("model", model_file)):
+        if not file.is_file():
+            raise ConfigError(f"{character.where(key)}: {file} does not exist")
+    root_body = character.string("root_body")
+    home = character.string("home_keyframe", "home")
+    character.finish()
+
+    control = root.table("control")
+    control_dt = control.number("control_dt", 0.02, positive=True)
+    sim_dt = control.number("sim_dt", 0.002, positive=True)
+    ratio = control_dt / sim_dt
+    if sim_dt > control_dt or abs(ratio - round(ratio)) > 1e-9:
+        raise ConfigError(
+            f"{control.where('sim_dt')}: {sim_dt} s must divide control_dt = {control_dt} s"
+        )
+    control.finish()
+
+    episode = root.table("episode")
+    seconds = episode.number("seconds", 10.0, positive=True)
+    episode.finish()
+
+    ctl = root.table("controller")
+    controller = ControllerConfig(
+        type=ctl.string("type"),
+        harmonics=ctl.integer("harmonics", 2, low=1),
+        frequency_hz=ctl.number("frequency_hz", 1.0, positive=True),
+        anneal_frequency=ctl.boolean("anneal_frequency", False),
+        frequency_range_hz=ctl.pair("frequency_range_hz", (0.25, 4.0)),
+        init_amplitude=ctl.number("init_amplitude", 0.1, low=0.0),
+    )
+    ctl.finish()
+
+    ann = root.table("anneal")
+    step_table = ann.table("step")
+    step = {g: step_table.number(g, 0.05, positive=True) for g in STEP_GROUPS}
+    step_table.finish()
+    anneal = AnnealConfig(
+        t_initial=ann.number("t_initial", 1.0, positive=True),
+        t_final=ann.number("t_final", 0.001, positive=True),
+        rate=ann.number("rate", 0.9998, low=0.0, high=1.0, positive=True),
+        moves_per_iteration=ann.integer("moves_per_iteration", 4, low=1),
+        fitness_scale=ann.number("fitness_scale", 0.05, positive=True),
+        step=step,
+    )
+    if anneal.rate >= 1.0:
+        raise ConfigError(f"{ann.where('rate')}: must be < 1 so that T decreases")
+    if anneal.t_final >= anneal.t_initial:
+        raise ConfigError(f"{ann.where('t_final')}: must be below t_initial")
+    ann.finish()
+
+    fit = root.table("fitness")
+    fitness = FitnessConfig(
+        type=fit.string("type"),
+        lateral_penalty=fit.number("lateral_penalty", 0.0, low=0.0),
+        flip_penalty=fit.number("flip_penalty", 0.0, low=0.0),
+        flip_up_z=fit.number("flip_up_z", 0.0, low=-1.0, high=1.0),
+    )
+    fit.finish()
+
+    ev = root.table("evaluate", required=False)
+    init_noise = ev.number("init_noise_rad", 0.0, low=0.0)
+    ev.finish()
+
+    terrain_table = root.table("terrain", required=False)
+    terrains = {key: dict(value) for key, value in terrain_table.data.items()}
+    for key, value in terrains.items():
+        if not isinstance(value, dict):
+            raise ConfigError(f"{path}: [terrain.{key}] must be a table")
+    terrain_table.data.clear()
+    root.finish()
+
+    return TaskConfig(
+        path=path,
+        folder=folder,
+        name=name,
+        scene_file=scene_file,
+        model_file=model_file,
+        root_body=root_body,
+        home_keyframe=home,
+        control_dt=control_dt,
+        sim_dt=sim_dt,
+        episode_seconds=seconds,
+        controller=controller,
+        anneal=anneal,
+        fitness=fitness,
+        init_noise_rad=init_noise,
+        terrains=terrains,
+    )

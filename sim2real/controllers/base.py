@@ -1,0 +1,75 @@
+"""The controller protocol and the declared, bounded parameter space it anneals over."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ParameterSpace:
+    """A flat parameter vector, declared group by group.
+
+    Attributes:
+        names: one name per parameter, e.g. ``amplitude[L1_yaw][1]``.
+        groups: the group of each parameter (``offset``, ``amplitude``, ...); the
+            annealer's step constant k is set per group.
+        lower, upper: bounds of each parameter.
+        periodic: parameters that wrap around [lower, upper) instead of clipping
+            (phases).
+    """
+
+    names: tuple[str, ...]
+    groups: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    periodic: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    def project(self, params: np.ndarray) -> np.ndarray:
+        """Wrap periodic parameters and clip the others into their bounds."""
+        params = np.asarray(params, dtype=np.float64)
+        span = self.upper - self.lower
+        wrapped = self.lower + np.mod(params - self.lower, span)
+        clipped = np.clip(params, self.lower, self.upper)
+        return np.where(self.periodic, wrapped, clipped)
+
+
+class Controller(Protocol):
+    """A batched PD-target controller.
+
+    ``targets`` maps B parameter vectors, B observations and B times to B rows of
+    target joint angles [rad], in ``joint_names`` order, clipped to the joint ranges.
+    Controllers never output torques: the PD law lives in the MuJoCo position
+    actuator and in the servo firmware.
+    """
+
+    type_name: str
+    joint_names: tuple[str, ...]
+    space: ParameterSpace
+    open_loop: bool
+
+    def targets(self, params: np.ndarray, obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Targets [rad], shape (B, n_joints), for params (B, n), obs (B, n_obs), t (B,) [s]."""
+        ...
+
+    def initial_params(self, rng: np.random.Generator) -> np.ndarray:
+        """A starting parameter vector, drawn from ``rng``."""
+        ...
+
+    def hyperparameters(self) -> dict[str, Any]:
+        """The settings (not annealed) that a policy file must record."""
+        ...
+
+    def params_to_json(self, params: np.ndarray) -> dict[str, Any]:
+        """A readable, exact JSON form of one parameter vector."""
+        ...
+
+    def params_from_json(self, data: dict[str, Any]) -> np.ndarray:
+        """Inverse of ``params_to_json``."""
+        ...

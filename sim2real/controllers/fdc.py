@@ -1,0 +1,187 @@
+"""Frequency-domain controller (FDC), the spider's pattern generator (paper, section 6).
+
+For each actuated joint j::
+
+    target_j(t) = offset_j + sum_{k=1..K} a_jk * sin(2 pi k f t + phi_jk)
+
+clipped to the joint's range. Amplitudes, phases and offsets are annealed; K and f
+come from task.toml and f may be annealed too. It depends only on time, so it is
+open loop: a whole episode of targets can be computed up front.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sim2real.controllers.base import ParameterSpace
+from sim2real.errors import ConfigError, PolicyMismatchError
+
+
+class FrequencyDomainController:
+    """Sums of sines per joint, batched over parameter vectors.
+
+    Args:
+        joint_names: actuated joints, in actuator order.
+        joint_range: (n_joints, 2) lower and upper joint limits [rad].
+        harmonics: K, the number of sines per joint.
+        frequency_hz: f, the base frequency [Hz] (the start value when annealed).
+        anneal_frequency: whether f is one more annealed parameter.
+        frequency_range_hz: bounds of f when annealed [Hz].
+        init_amplitude: initial amplitudes are drawn uniformly in [0, this] [rad].
+    """
+
+    type_name = "fdc"
+    open_loop = True
+
+    def __init__(
+        self,
+        joint_names: tuple[str, ...],
+        joint_range: np.ndarray,
+        harmonics: int,
+        frequency_hz: float,
+        anneal_frequency: bool = False,
+        frequency_range_hz: tuple[float, float] = (0.25, 4.0),
+        init_amplitude: float = 0.1,
+    ) -> None:
+        self.joint_names = tuple(joint_names)
+        self.joint_range = np.asarray(joint_range, dtype=np.float64).reshape(-1, 2)
+        if len(self.joint_names) != len(self.joint_range):
+            raise ConfigError("FDC: one joint range per joint name is required")
+        self.harmonics = int(harmonics)
+        self.frequency_hz = float(frequency_hz)
+        self.anneal_frequency = bool(anneal_frequency)
+        self.frequency_range_hz = (float(frequency_range_hz[0]), float(frequency_range_hz[1]))
+        self.init_amplitude = float(init_amplitude)
+        self.space = self._build_space()
+        n_j, n_k = len(self.joint_names), self.harmonics
+        self._slices = {
+            "offset": slice(0, n_j),
+            "amplitude": slice(n_j, n_j + n_j * n_k),
+            "phase": slice(n_j + n_j * n_k, n_j + 2 * n_j * n_k),
+        }
+        self._k = np.arange(1, n_k + 1, dtype=np.float64)
+
+    def _build_space(self) -> ParameterSpace:
+        names: list[str] = []
+        groups: list[str] = []
+        lower: list[float] = []
+        upper: list[float] = []
+        periodic: list[bool] = []
+        lo, hi = self.joint_range[:, 0], self.joint_range[:, 1]
+
+        def add(name: str, group: str, low: float, high: float, wraps: bool = False) -> None:
+            names.append(name)
+            groups.append(group)
+            lower.append(low)
+            upper.append(high)
+            periodic.append(wraps)
+
+        for j, joint in enumerate(self.joint_names):
+            add(f"offset[{joint}]", "offset", lo[j], hi[j])
+        for j, joint in enumerate(self.joint_names):
+            for k in range(1, self.harmonics + 1):
+                add(f"amplitude[{joint}][{k}]", "amplitude", 0.0, 0.5 * (hi[j] - lo[j]))
+        for joint in self.joint_names:
+            for k in range(1, self.harmonics + 1):
+                add(f"phase[{joint}][{k}]", "phase", 0.0, 2.0 * np.pi, wraps=True)
+        if self.anneal_frequency:
+            add("frequency_hz", "frequency", *self.frequency_range_hz)
+        return ParameterSpace(
+            names=tuple(names),
+            groups=tuple(groups),
+            lower=np.array(lower),
+            upper=np.array(upper),
+            periodic=np.array(periodic),
+        )
+
+    # --- evaluation -------------------------------------------------------------------
+
+    def unpack(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Split (B, n) params into offset (B, J), amplitude (B, J, K), phase (B, J, K), f (B,)."""
+        params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        batch, n_j, n_k = params.shape[0], len(self.joint_names), self.harmonics
+        offset = params[:, self._slices["offset"]]
+        amplitude = params[:, self._slices["amplitude"]].reshape(batch, n_j, n_k)
+        phase = params[:, self._slices["phase"]].reshape(batch, n_j, n_k)
+        if self.anneal_frequency:
+            frequency = params[:, -1]
+        else:
+            frequency = np.full(batch, self.frequency_hz)
+        return offset, amplitude, phase, frequency
+
+    def targets(self, params: np.ndarray, obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Target angles [rad], (B, J), at times t [s] (B,); obs is ignored (open loop)."""
+        del obs
+        offset, amplitude, phase, frequency = self.unpack(params)
+        t = np.broadcast_to(np.asarray(t, dtype=np.float64), frequency.shape)
+        angle = 2.0 * np.pi * (frequency * t)[:, None, None] * self._k + phase
+        raw = offset + np.sum(amplitude * np.sin(angle), axis=-1)
+        return np.clip(raw, self.joint_range[:, 0], self.joint_range[:, 1])
+
+    def trajectory(self, params: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """Targets [rad] for every time in ``times`` (T,) [s]: shape (B, T, J)."""
+        offset, amplitude, phase, frequency = self.unpack(params)
+        times = np.asarray(times, dtype=np.float64)
+        # (B, T, 1, 1) * (K,) + (B, 1, J, K)
+        angle = (
+            2.0 * np.pi * (frequency[:, None] * times[None, :])[:, :, None, None] * self._k
+            + phase[:, None]
+        )
+        raw = offset[:, None] + np.sum(amplitude[:, None] * np.sin(angle), axis=-1)
+        return np.clip(raw, self.joint_range[:, 0], self.joint_range[:, 1])
+
+    # --- parameters -------------------------------------------------------------------
+
+    def initial_params(self, rng: np.random.Generator) -> np.ndarray:
+        """Offsets 0 (clipped into range), amplitudes in [0, init_amplitude], random phases."""
+        n_j, n_k = len(self.joint_names), self.harmonics
+        params = np.zeros(self.space.size)
+        params[self._slices["amplitude"]] = rng.uniform(0.0, self.init_amplitude, n_j * n_k)
+        params[self._slices["phase"]] = rng.uniform(0.0, 2.0 * np.pi, n_j * n_k)
+        if self.anneal_frequency:
+            params[-1] = self.frequency_hz
+        return self.space.project(params)
+
+    def hyperparameters(self) -> dict[str, Any]:
+        return {
+            "harmonics": self.harmonics,
+            "frequency_hz": self.frequency_hz,
+            "anneal_frequency": self.anneal_frequency,
+            "frequency_range_hz": list(self.frequency_range_hz),
+            "joint_range": self.joint_range.tolist(),
+        }
+
+    def params_to_json(self, params: np.ndarray) -> dict[str, Any]:
+        offset, amplitude, phase, frequency = self.unpack(params)
+        return {
+            "offset": offset[0].tolist(),
+            "amplitude": amplitude[0].tolist(),
+            "phase": phase[0].tolist(),
+            "frequency_hz": float(frequency[0]),
+        }
+
+    def params_from_json(self, data: dict[str, Any]) -> np.ndarray:
+        n_j, n_k = len(self.joint_names), self.harmonics
+        try:
+            offset = np.asarray(data["offset"], dtype=np.float64)
+            amplitude = np.asarray(data["amplitude"], dtype=np.float64)
+            phase = np.asarray(data["phase"], dtype=np.float64)
+            frequency = float(data["frequency_hz"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise PolicyMismatchError(f"FDC params are malformed: {exc}") from exc
+        if offset.shape != (n_j,) or amplitude.shape != (n_j, n_k) or phase.shape != (n_j, n_k):
+            raise PolicyMismatchError(
+                f"FDC params have shapes offset {offset.shape}, amplitude {amplitude.shape}, "
+                f"phase {phase.shape}; expected ({n_j},), ({n_j}, {n_k}), ({n_j}, {n_k})"
+            )
+        if not self.anneal_frequency and frequency != self.frequency_hz:
+            raise PolicyMismatchError(
+                f"FDC params use f = {frequency} Hz but the controller is fixed at "
+                f"{self.frequency_hz} Hz"
+            )
+        parts = [offset, amplitude.ravel(), phase.ravel()]
+        if self.anneal_frequency:
+            parts.append(np.array([frequency]))
+        return np.concatenate(parts)

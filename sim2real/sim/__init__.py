@@ -1,0 +1,1 @@
+"""Everything that touches MuJoCo: scenes and terrains, batched episodes, evaluation."""

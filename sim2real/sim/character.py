@@ -1,0 +1,109 @@
+"""A character, assembled: its task.toml, compiled scene, controller and task.
+
+Also the link between characters and policy files: building a PolicyFile from
+annealed parameters, and checking that a loaded policy belongs to this model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim2real import __version__
+from sim2real.characters import character_dir
+from sim2real.config import TaskConfig, load_task
+from sim2real.controllers.base import Controller
+from sim2real.controllers.factory import make_controller
+from sim2real.errors import PolicyMismatchError
+from sim2real.policy.policy_file import PolicyFile
+from sim2real.sim.scene import Scene, file_sha256, load_scene
+from sim2real.tasks import Task, make_task
+
+
+@dataclass(frozen=True)
+class Character:
+    """Everything needed to simulate and score one character on one terrain."""
+
+    config: TaskConfig
+    scene: Scene
+    controller: Controller
+    task: Task
+    terrain: str
+    terrain_seed: int
+
+    @property
+    def name(self) -> str:
+        return self.config.name
+
+    @property
+    def model_sha256(self) -> str:
+        return file_sha256(self.config.model_file)
+
+
+def load_character(name_or_path: str | Path, terrain: str = "flat", seed: int = 0) -> Character:
+    """Load a bundled character by name, or a model folder by path."""
+    config = load_task(character_dir(name_or_path))
+    scene = load_scene(config, terrain, seed)
+    controller = make_controller(config.controller, scene.joint_names, scene.joint_range)
+    return Character(config, scene, controller, make_task(config.fitness), terrain, seed)
+
+
+def make_policy(character: Character, params: np.ndarray, provenance: dict[str, Any]) -> PolicyFile:
+    """The policy file for ``params`` of ``character``'s controller."""
+    provenance = {**provenance, "package_version": __version__}
+    return PolicyFile(
+        character=character.name,
+        model_file=character.config.model_file.name,
+        model_sha256=character.model_sha256,
+        controller_type=character.controller.type_name,
+        hyperparameters=character.controller.hyperparameters(),
+        joint_names=character.scene.joint_names,
+        control_dt=character.config.control_dt,
+        params=character.controller.params_to_json(params),
+        provenance=provenance,
+    )
+
+
+def policy_params(character: Character, policy: PolicyFile, source: Path | str) -> np.ndarray:
+    """The parameter vector of ``policy``, after checking it fits ``character``.
+
+    Raises:
+        PolicyMismatchError: another character or model version, other joints, another
+            controller type or other hyper-parameters.
+    """
+    where = f"{source}:"
+    if policy.character != character.name:
+        raise PolicyMismatchError(
+            f"{where} the policy is for character {policy.character!r}, not {character.name!r}"
+        )
+    if policy.model_sha256 != character.model_sha256:
+        raise PolicyMismatchError(
+            f"{where} the policy was made for another version of "
+            f"{character.config.model_file} (model_sha256 {policy.model_sha256[:12]}..., "
+            f"this model is {character.model_sha256[:12]}...). Anneal a new policy for this "
+            "model, or check out the model the policy was made for."
+        )
+    if tuple(policy.joint_names) != character.scene.joint_names:
+        raise PolicyMismatchError(f"{where} the policy's joint_names differ from the model's")
+    if policy.controller_type != character.controller.type_name:
+        raise PolicyMismatchError(
+            f"{where} controller type {policy.controller_type!r}; the task uses "
+            f"{character.controller.type_name!r}"
+        )
+    expected = character.controller.hyperparameters()
+    if policy.hyperparameters != expected:
+        raise PolicyMismatchError(
+            f"{where} controller hyper-parameters {policy.hyperparameters} differ from the "
+            f"task's {expected}"
+        )
+    if abs(policy.control_dt - character.config.control_dt) > 1e-12:
+        raise PolicyMismatchError(
+            f"{where} control_dt {policy.control_dt} s; the task uses {character.config.control_dt} s"
+        )
+    try:
+        return character.controller.params_from_json(policy.params)
+    except PolicyMismatchError as exc:
+        raise PolicyMismatchError(f"{where} {exc}") from exc

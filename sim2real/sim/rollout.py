@@ -1,0 +1,163 @@
+"""Batched episodes at the control rate, on all cores, with mujoco.batch.
+
+B parameter vectors run as B simulations of one model. An open-loop controller
+(the FDC) has its whole episode of targets computed up front and rolled out in
+one ``Batch.rollout`` call; a closed-loop controller is stepped control step by
+control step (``Batch.step(nstep=n_substeps)``), reading the state in between.
+A simulation that diverges (MuJoCo's bad-qacc / bad-qpos / bad-qvel warnings, a
+non-finite state, or a SimulationError) is flagged and scores worst; it never
+raises.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import batch as mj_batch
+
+from sim2real.controllers.base import Controller
+from sim2real.sim.scene import Scene
+from sim2real.tasks.base import EpisodeScore, RootTrajectory, Task
+
+#: MuJoCo warnings that mean the simulation is no longer physical
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+
+@dataclass(frozen=True)
+class EpisodeBatch:
+    """What ``EpisodeRunner.run`` returns: scores, the root trajectory and warnings.
+
+    Attributes:
+        warnings: (B,) total MuJoCo warning count of each simulation.
+    """
+
+    score: EpisodeScore
+    trajectory: RootTrajectory
+    warnings: np.ndarray
+
+
+class EpisodeRunner:
+    """Runs up to ``n_sims`` episodes at once.
+
+    Args:
+        scene: the compiled scene.
+        controller: a batched PD-target controller for the scene's joints.
+        task: scores the episodes.
+        control_dt: control period [s].
+        n_substeps: physics steps per control step.
+        n_sims: the most episodes one call runs.
+        n_threads: worker threads (0: all CPUs). Results do not depend on it.
+        closed_loop: force step-by-step simulation even for an open-loop controller.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        controller: Controller,
+        task: Task,
+        control_dt: float,
+        n_substeps: int,
+        n_sims: int,
+        n_threads: int = 0,
+        closed_loop: bool = False,
+    ) -> None:
+        if tuple(controller.joint_names) != scene.joint_names:
+            raise ValueError("controller joints differ from the scene's actuated joints")
+        self.scene, self.controller, self.task = scene, controller, task
+        self.control_dt, self.n_substeps = control_dt, n_substeps
+        self.n_sims = n_sims
+        self.closed_loop = closed_loop or not controller.open_loop
+        self.batch = mj_batch.Batch(scene.model, n_sims, n_threads)
+        self._qpos = self.batch.bind("qpos")
+        self._qvel = self.batch.bind("qvel")
+        self._ctrl = self.batch.bind("ctrl")
+        self._warning_ids = [int(w) for w in _DIVERGENCE_WARNINGS]
+
+    def _reset(self, ids: np.ndarray, joint_noise: np.ndarray | None) -> None:
+        self.batch.reset(ids, keyframe=self.scene.home_key_id, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        if joint_noise is not None:
+            qpos = self._qpos[ids]
+            qpos[:, self.scene.joint_qpos_adr] += joint_noise
+            lo, hi = self.scene.joint_range[:, 0], self.scene.joint_range[:, 1]
+            qpos[:, self.scene.joint_qpos_adr] = np.clip(qpos[:, self.scene.joint_qpos_adr], lo, hi)
+            self._qpos[ids] = qpos
+        self.batch.forward(ids)
+
+    def _diverged(self, ids: np.ndarray) -> np.ndarray:
+        counts = self.batch.warning[ids][:, self._warning_ids, 0]
+        bad = np.any(counts > 0, axis=1)
+        bad |= ~np.all(np.isfinite(self._qpos[ids]), axis=1)
+        return bad
+
+    def run(
+        self,
+        params: np.ndarray,
+        seconds: float,
+        joint_noise: np.ndarray | None = None,
+    ) -> EpisodeBatch:
+        """Run one episode per row of ``params`` (B, n_params) for ``seconds`` [s].
+
+        Args:
+            joint_noise: optional (B, n_joints) offsets [rad] added to the home pose.
+        """
+        params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        n = params.shape[0]
+        if n > self.n_sims:
+            raise ValueError(f"{n} episodes requested; this runner holds {self.n_sims}")
+        n_control = max(1, round(seconds / self.control_dt))
+        ids = np.arange(n)
+        self._reset(ids, joint_noise)
+        root = self.scene.root_qpos_adr
+        start = self._qpos[ids, root : root + 7].copy()
+        if self.closed_loop:
+            states, diverged = self._run_closed_loop(params, ids, n_control)
+        else:
+            states, diverged = self._run_open_loop(params, ids, n_control)
+        states = np.concatenate([start[:, None], states], axis=1)
+        diverged |= ~np.all(np.isfinite(states), axis=(1, 2))
+        trajectory = RootTrajectory(pos=states[..., :3], quat=states[..., 3:7])
+        score = self.task.score(trajectory, diverged)
+        warnings = self.batch.warning[ids][:, :, 0].sum(axis=1)
+        return EpisodeBatch(score=score, trajectory=trajectory, warnings=warnings)
+
+    def _run_open_loop(self, params: np.ndarray, ids: np.ndarray, n_control: int):
+        times = np.arange(n_control) * self.control_dt
+        targets = self.controller.trajectory(params, times)  # (B, T, nu)
+        control = np.repeat(targets, self.n_substeps, axis=1)
+        root = self.scene.root_qpos_adr
+        diverged = np.zeros(len(ids), dtype=bool)
+        try:
+            record = self.batch.rollout(
+                n_control * self.n_substeps, control=control, record=("qpos",), ids=ids
+            )["qpos"]
+        except mj_batch.SimulationError as exc:
+            diverged[np.isin(ids, exc.ids)] = True
+            record = np.full((len(ids), n_control * self.n_substeps, self.scene.model.nq), np.nan)
+        states = record[:, self.n_substeps - 1 :: self.n_substeps, root : root + 7]
+        return states, diverged | self._diverged(ids)
+
+    def _run_closed_loop(self, params: np.ndarray, ids: np.ndarray, n_control: int):
+        root = self.scene.root_qpos_adr
+        states = np.empty((len(ids), n_control, 7))
+        diverged = np.zeros(len(ids), dtype=bool)
+        for k in range(n_control):
+            alive = ids[~diverged]
+            if len(alive) == 0:
+                states[:, k:] = states[:, k - 1 : k] if k else np.nan
+                break
+            obs = self.task.observe(self._qpos[alive], self._qvel[alive])
+            t = np.full(len(alive), k * self.control_dt)
+            self._ctrl[alive] = self.controller.targets(params[~diverged], obs, t)
+            try:
+                self.batch.step(alive, nstep=self.n_substeps)
+            except mj_batch.SimulationError as exc:
+                diverged[np.isin(ids, exc.ids)] = True
+            diverged[~diverged] |= self._diverged(ids[~diverged])
+            states[:, k] = self._qpos[ids, root : root + 7]
+        return states, diverged

@@ -1,0 +1,54 @@
+"""The spider's task (paper, section 6): walk forward, stay upright, keep straight.
+
+Observation: none (the FDC is open loop).
+
+Fitness, per episode, with the start heading h (the torso's x axis on the floor)
+and the displacement d of the torso over the episode::
+
+    fitness = d . h  -  lateral_penalty * |d x h|  -  flip_penalty * flipped
+
+``flipped``: the torso's up axis had a world z below ``flip_up_z`` at some
+control step. A flip is what ``evaluate`` reports as a fall. The weights live in
+``[fitness]`` of models/spider/task.toml.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim2real.config import FitnessConfig
+from sim2real.tasks.base import DIVERGED_FITNESS, EpisodeScore, RootTrajectory, heading, up_z
+
+
+class SpiderTask:
+    """Scores spider episodes from the torso trajectory."""
+
+    def __init__(self, config: FitnessConfig) -> None:
+        self.config = config
+
+    def observe(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        return np.zeros((qpos.shape[0], 0))
+
+    def score(self, trajectory: RootTrajectory, diverged: np.ndarray) -> EpisodeScore:
+        pos, quat = trajectory.pos, trajectory.quat
+        start_heading = heading(quat[:, 0])
+        displacement = pos[:, -1, :2] - pos[:, 0, :2]
+        distance = np.einsum("bi,bi->b", displacement, start_heading)
+        lateral = np.abs(
+            displacement[:, 0] * start_heading[:, 1] - displacement[:, 1] * start_heading[:, 0]
+        )
+        flipped = np.any(up_z(quat) < self.config.flip_up_z, axis=1)
+        fitness = (
+            distance
+            - self.config.lateral_penalty * lateral
+            - self.config.flip_penalty * flipped
+        )
+        diverged = np.asarray(diverged, dtype=bool)
+        fitness = np.where(diverged, DIVERGED_FITNESS, fitness)
+        return EpisodeScore(
+            fitness=fitness,
+            distance=np.where(diverged, 0.0, distance),
+            lateral=np.where(diverged, 0.0, lateral),
+            fell=flipped | diverged,
+            diverged=diverged,
+        )
