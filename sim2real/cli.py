@@ -11,7 +11,6 @@ import json
 import os
 import shlex
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -56,37 +55,70 @@ def _default_candidates() -> int:
 
 
 def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--iterations", type=_positive_int, default=None,
-                        help="stop after N iterations (default: the whole schedule, until T "
-                        "reaches --t-final: 34,536 iterations for the spider)")
-    parser.add_argument("--seed", type=_non_negative_int, default=0,
-                        help="the run's only source of randomness (default 0)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="run directory to create (default runs/<character>-seed<S>); "
-                        "an existing non-empty one is refused unless --force")
-    parser.add_argument("--force", action="store_true",
-                        help="write into an existing non-empty --out")
-    parser.add_argument("--episode-seconds", type=_positive_float, default=None,
-                        help="episode length [s] (default: task.toml, 10 s for the spider)")
-    parser.add_argument("--terrain", default="flat",
-                        help="flat, rough or obstacles (default flat)")
-    parser.add_argument("--terrain-seed", type=_non_negative_int, default=0,
-                        help="layout seed of a rough or obstacle terrain (default 0)")
+    parser.add_argument(
+        "--iterations",
+        type=_positive_int,
+        default=None,
+        help="stop after N iterations (default: the whole schedule, until T "
+        "reaches --t-final: 34,536 iterations for the spider)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=_non_negative_int,
+        default=0,
+        help="the run's only source of randomness (default 0)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="run directory to create (default runs/<character>-seed<S>); "
+        "an existing non-empty one is refused unless --force",
+    )
+    parser.add_argument(
+        "--force", action="store_true", help="write into an existing non-empty --out"
+    )
+    parser.add_argument(
+        "--episode-seconds",
+        type=_positive_float,
+        default=None,
+        help="episode length [s] (default: task.toml, 10 s for the spider)",
+    )
+    parser.add_argument("--terrain", default="flat", help="flat, rough or obstacles (default flat)")
+    parser.add_argument(
+        "--terrain-seed",
+        type=_non_negative_int,
+        default=0,
+        help="layout seed of a rough or obstacle terrain (default 0)",
+    )
     sched = parser.add_argument_group("schedule (defaults from task.toml [anneal])")
     sched.add_argument("--t-initial", type=_positive_float, help="start temperature (1.0)")
     sched.add_argument("--t-final", type=_positive_float, help="final temperature (0.001)")
-    sched.add_argument("--rate", type=_positive_float,
-                       help="T is multiplied by this each iteration (0.9998)")
-    sched.add_argument("--moves", type=_positive_int,
-                       help="parameters perturbed per iteration, M (4)")
-    sched.add_argument("--fitness-scale", type=_positive_float,
-                       help="s in the acceptance probability exp(delta / (T s)) (0.05 m)")
+    sched.add_argument(
+        "--rate", type=_positive_float, help="T is multiplied by this each iteration (0.9998)"
+    )
+    sched.add_argument(
+        "--moves", type=_positive_int, help="parameters perturbed per iteration, M (4)"
+    )
+    sched.add_argument(
+        "--fitness-scale",
+        type=_positive_float,
+        help="s in the acceptance probability exp(delta / (T s)) (0.05 m)",
+    )
     perf = parser.add_argument_group("speed (never changes the result)")
-    perf.add_argument("--candidates", type=_positive_int, default=_default_candidates(),
-                      help="candidates simulated at once, assuming the earlier ones are "
-                      f"rejected (default {_default_candidates()}: CPUs, at most 4)")
-    perf.add_argument("--threads", type=_non_negative_int, default=0,
-                      help="MuJoCo worker threads (default 0: all CPUs)")
+    perf.add_argument(
+        "--candidates",
+        type=_positive_int,
+        default=_default_candidates(),
+        help="candidates simulated at once, assuming the earlier ones are "
+        f"rejected (default {_default_candidates()}: CPUs, at most 4)",
+    )
+    perf.add_argument(
+        "--threads",
+        type=_non_negative_int,
+        default=0,
+        help="MuJoCo worker threads (default 0: all CPUs)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -118,13 +150,25 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("policy", type=Path, help="a policy.json")
     evaluate.add_argument("--terrain", default="flat", help="flat, rough or obstacles")
     evaluate.add_argument("--trials", type=_positive_int, default=5, help="episodes (default 5)")
-    evaluate.add_argument("--seed", type=_non_negative_int, default=1000,
-                          help="seed of the trials' noise and terrains (default 1000: "
-                          "not a terrain seed used in training)")
-    evaluate.add_argument("--seconds", type=_positive_float, default=None,
-                          help="episode length [s] (default: the task's, 10 s for the spider)")
-    evaluate.add_argument("--threads", type=_non_negative_int, default=0,
-                          help="MuJoCo worker threads (default 0: all CPUs)")
+    evaluate.add_argument(
+        "--seed",
+        type=_non_negative_int,
+        default=1000,
+        help="seed of the trials' noise and terrains (default 1000: "
+        "not a terrain seed used in training)",
+    )
+    evaluate.add_argument(
+        "--seconds",
+        type=_positive_float,
+        default=None,
+        help="episode length [s] (default: the task's, 10 s for the spider)",
+    )
+    evaluate.add_argument(
+        "--threads",
+        type=_non_negative_int,
+        default=0,
+        help="MuJoCo worker threads (default 0: all CPUs)",
+    )
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
 
     demo = sub.add_parser(
@@ -134,10 +178,15 @@ def build_parser() -> argparse.ArgumentParser:
         "compressed to fit them (a few minutes on 2 cores), write policy.json and "
         "anneal.png, then evaluate the result and the shipped policy.",
     )
-    demo.add_argument("--out", type=Path, default=Path("runs/demo"),
-                      help="run directory (default runs/demo; replaced if it holds a demo)")
-    demo.add_argument("--iterations", type=_positive_int, default=300,
-                      help="iterations (default 300)")
+    demo.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs/demo"),
+        help="run directory (default runs/demo; replaced if it holds a demo)",
+    )
+    demo.add_argument(
+        "--iterations", type=_positive_int, default=1000, help="iterations (default 1000)"
+    )
     demo.add_argument("--seed", type=_non_negative_int, default=7, help="seed (default 7)")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -174,14 +223,18 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         threads=args.threads,
         command=shlex.join(["sim2real", *argv]),
     )
-    started = time.monotonic()
-    result = run_anneal(settings, progress=not args.quiet)
-    print(
-        f"best fitness {result.fbest:.4f} after {result.iterations} iterations "
-        f"({result.evaluations} episodes, {time.monotonic() - started:.0f} s); wrote "
-        f"{out / 'policy.json'}, {out / 'anneal.csv'}, {out / 'anneal.png'}"
-    )
+    _print_run(run_anneal(settings, progress=not args.quiet))
     return 0
+
+
+def _print_run(run) -> None:
+    result = run.result
+    print(
+        f"best fitness {result.fbest:.4f} (iteration 0: {run.initial_fitness:.4f}) after "
+        f"{result.iterations} iterations, {result.evaluations} episodes ({run.diverged} "
+        f"diverged), {run.wall_seconds:.0f} s; wrote {run.out / 'policy.json'}, "
+        f"{run.out / 'anneal.csv'}, {run.out / 'anneal.png'}"
+    )
 
 
 def _print_evaluation(summary: dict, as_json: bool) -> None:
@@ -216,18 +269,34 @@ def _demo(args: argparse.Namespace) -> int:
     prepare_out_dir(out, force=is_old_demo)
     # compress the schedule so that T still falls from 1.0 to 0.001 in the demo's iterations
     rate = 0.001 ** (1.0 / args.iterations)
-    command = ["sim2real", "anneal", "spider", "--iterations", str(args.iterations),
-               "--seed", str(args.seed), "--rate", repr(rate), "--episode-seconds", "4",
-               "--out", str(out)]
+    command = [
+        "sim2real",
+        "anneal",
+        "spider",
+        "--iterations",
+        str(args.iterations),
+        "--seed",
+        str(args.seed),
+        "--rate",
+        repr(rate),
+        "--episode-seconds",
+        "4",
+        "--out",
+        str(out),
+    ]
     print(f"demo: {shlex.join(command)}", file=sys.stderr)
     settings = AnnealSettings(
-        character="spider", out=out, seed=args.seed, iterations=args.iterations,
-        episode_seconds=4.0, rate=rate, candidates=_default_candidates(),
+        character="spider",
+        out=out,
+        seed=args.seed,
+        iterations=args.iterations,
+        episode_seconds=4.0,
+        rate=rate,
+        candidates=_default_candidates(),
         command=shlex.join(command),
     )
-    result = run_anneal(settings, progress=not args.quiet)
-    print(f"demo anneal: best fitness {result.fbest:.3f} in 4 s episodes; wrote "
-          f"{out / 'policy.json'} and {out / 'anneal.png'}")
+    _print_run(run_anneal(settings, progress=not args.quiet))
+    print("the demo policy:")
     _print_evaluation(evaluate_policy(out / "policy.json", trials=3).summary(), False)
     shipped = character_dir("spider") / "policy.json"
     if shipped.is_file():

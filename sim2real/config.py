@@ -44,7 +44,7 @@ class TomlTable:
         return f"{self.path}: [{self.name}] {key}"
 
     def table(self, key: str, required: bool = True) -> TomlTable:
-        sub = f"{self.name}.{key}"
+        sub = f"{self.name}.{key}" if self.name else key
         if key not in self.data:
             if required:
                 raise ConfigError(f"{self.path}: missing table [{sub}]")

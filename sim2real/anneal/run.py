@@ -32,7 +32,14 @@ from sim2real.policy.policy_file import save_policy
 from sim2real.sim.character import Character, load_character, make_policy
 from sim2real.sim.rollout import EpisodeRunner
 
-CSV_COLUMNS = ("iteration", "temperature", "fitness", "best_fitness", "accepted", "candidate_fitness")
+CSV_COLUMNS = (
+    "iteration",
+    "temperature",
+    "fitness",
+    "best_fitness",
+    "accepted",
+    "candidate_fitness",
+)
 
 
 @dataclass(frozen=True)
@@ -122,7 +129,24 @@ def _write_rows(writer: Any, rows: list[LogRow]) -> None:
         )
 
 
-def run_anneal(settings: AnnealSettings, progress: bool = True) -> AnnealResult:
+@dataclass(frozen=True)
+class RunSummary:
+    """What a finished run reports.
+
+    Attributes:
+        initial_fitness: fitness of the initial state (iteration 0).
+        diverged: episodes whose simulation diverged (each scored worst).
+        wall_seconds: duration of the run [s].
+    """
+
+    result: AnnealResult
+    initial_fitness: float
+    diverged: int
+    wall_seconds: float
+    out: Path
+
+
+def run_anneal(settings: AnnealSettings, progress: bool = True) -> RunSummary:
     """Anneal ``settings.character`` and write the run's files into ``settings.out``."""
     character = load_character(settings.character, settings.terrain, settings.terrain_seed)
     schedule = make_schedule(character, settings)
@@ -147,38 +171,33 @@ def run_anneal(settings: AnnealSettings, progress: bool = True) -> AnnealResult:
     annealer = Annealer(
         space, step_constants(character), schedule, settings.seed, x0, settings.iterations
     )
-    total = annealer.max_iterations
     provenance = {
         "command": settings.command,
         "seed": settings.seed,
         "schedule": asdict(schedule),
-        "iterations": total,
+        "iterations": annealer.max_iterations,
         "episode_seconds": seconds,
         "terrain": settings.terrain,
         "terrain_seed": settings.terrain_seed,
     }
     out = Path(settings.out)
     started = time.monotonic()
+    diverged = 0
 
     def checkpoint() -> None:
         result = annealer.result()
-        save_policy(
-            make_policy(
-                character,
-                result.xbest,
-                {
-                    **provenance,
-                    "iterations_done": result.iterations,
-                    "best_fitness": result.fbest,
-                    "evaluations": result.evaluations,
-                    "wall_seconds": round(time.monotonic() - started, 1),
-                },
-            ),
-            out / "policy.json",
-        )
+        progress_so_far = {
+            "iterations_done": result.iterations,
+            "best_fitness": result.fbest,
+            "evaluations": result.evaluations,
+            "diverged_episodes": diverged,
+            "wall_seconds": round(time.monotonic() - started, 1),
+        }
+        policy = make_policy(character, result.xbest, {**provenance, **progress_so_far})
+        save_policy(policy, out / "policy.json")
 
     bar = tqdm(
-        total=total,
+        total=annealer.max_iterations,
         desc=f"anneal {character.name}",
         unit="it",
         disable=not progress,
@@ -186,16 +205,17 @@ def run_anneal(settings: AnnealSettings, progress: bool = True) -> AnnealResult:
         dynamic_ncols=True,
         mininterval=1.0,
     )
-    diverged = 0
+    initial_fitness = float("nan")
     with open(out / "anneal.csv", "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(CSV_COLUMNS)
         last_saved = 0
         while not annealer.stop():
-            candidates = annealer.ask(n_candidates)
-            episodes = runner.run(candidates, seconds)
+            episodes = runner.run(annealer.ask(n_candidates), seconds)
             diverged += int(episodes.score.diverged.sum())
             rows = annealer.tell(episodes.score.fitness)
+            if rows[0].iteration == 0:
+                initial_fitness = rows[0].fitness
             _write_rows(writer, rows)
             handle.flush()
             done = rows[-1].iteration
@@ -213,8 +233,13 @@ def run_anneal(settings: AnnealSettings, progress: bool = True) -> AnnealResult:
     bar.close()
     checkpoint()
     _try_plot(out)
-    result = annealer.result()
-    return result
+    return RunSummary(
+        result=annealer.result(),
+        initial_fitness=initial_fitness,
+        diverged=diverged,
+        wall_seconds=time.monotonic() - started,
+        out=out,
+    )
 
 
 def _try_plot(out: Path) -> None:

@@ -3,7 +3,8 @@
 Temperature starts at ``t_initial`` (1.0) and is multiplied by ``rate`` (0.9998)
 every iteration until it reaches ``t_final`` (0.001)::
 
-    T_i = t_initial * rate**i,   i = 0, 1, ...,  n_iterations = ceil(ln(t_final / t_initial) / ln(rate))
+    T_i = t_initial * rate**i,  i = 0, 1, ...
+    n_iterations = ceil(ln(t_final / t_initial) / ln(rate))
 
 which is 34,536 iterations by default. Each move of a parameter in group g is
 ``d = r * d_max`` with ``r`` uniform in [-1, 1] and ``d_max = k_g * (T + 1)``, so

@@ -105,10 +105,7 @@ class FrequencyDomainController:
         offset = params[:, self._slices["offset"]]
         amplitude = params[:, self._slices["amplitude"]].reshape(batch, n_j, n_k)
         phase = params[:, self._slices["phase"]].reshape(batch, n_j, n_k)
-        if self.anneal_frequency:
-            frequency = params[:, -1]
-        else:
-            frequency = np.full(batch, self.frequency_hz)
+        frequency = params[:, -1] if self.anneal_frequency else np.full(batch, self.frequency_hz)
         return offset, amplitude, phase, frequency
 
     def targets(self, params: np.ndarray, obs: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -101,7 +101,8 @@ def policy_params(character: Character, policy: PolicyFile, source: Path | str) 
         )
     if abs(policy.control_dt - character.config.control_dt) > 1e-12:
         raise PolicyMismatchError(
-            f"{where} control_dt {policy.control_dt} s; the task uses {character.config.control_dt} s"
+            f"{where} control_dt {policy.control_dt} s; the task uses "
+            f"{character.config.control_dt} s"
         )
     try:
         return character.controller.params_from_json(policy.params)

@@ -68,8 +68,9 @@ def evaluate_policy(
     seconds = seconds or flat.config.episode_seconds
     noise_size = flat.config.init_noise_rad
     n_joints = len(flat.scene.joint_names)
-    noise = np.stack(
-        [np.random.default_rng([seed, i]).uniform(-1, 1, n_joints) * noise_size for i in range(trials)]
+    noise = (
+        np.stack([np.random.default_rng([seed, i]).uniform(-1, 1, n_joints) for i in range(trials)])
+        * noise_size
     )
     seeds = [seed + i for i in range(trials)]
     if terrain == "flat":

@@ -51,27 +51,42 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def compile_spec(spec: mujoco.MjSpec, source: Path) -> mujoco.MjModel:
-    """Compile, turning MuJoCo's errors into a ConfigError that names the file."""
+def compile_spec(
+    spec: mujoco.MjSpec, source: Path, model_file: Path | None = None
+) -> mujoco.MjModel:
+    """Compile, turning MuJoCo's errors into a ConfigError that names the file(s)."""
     try:
         return spec.compile()
     except ValueError as exc:
-        raise ConfigError(f"{source}: MuJoCo cannot compile the model: {exc}") from exc
+        where = f"{source} (with {model_file.name})" if model_file else f"{source}"
+        raise ConfigError(f"{where}: MuJoCo cannot compile the model: {exc}") from exc
 
 
-def load_spec(scene_file: Path) -> mujoco.MjSpec:
-    """Parse an MJCF file (includes resolved); a syntax error names the file and line."""
+def load_spec(scene_file: Path, included: tuple[Path, ...] = ()) -> mujoco.MjSpec:
+    """Parse an MJCF file (includes resolved); a syntax error names the file and line.
+
+    Args:
+        included: files the scene includes; when the error is inside one of them, it is
+            parsed alone so that the message names it and its own line.
+    """
     try:
         return mujoco.MjSpec.from_file(str(scene_file))
     except ValueError as exc:
+        for inner in included:
+            try:
+                mujoco.MjSpec.from_file(str(inner))
+            except ValueError as inner_exc:
+                raise ConfigError(
+                    f"{inner}: malformed MJCF (included by {scene_file.name}): {inner_exc}"
+                ) from exc
         raise ConfigError(f"{scene_file}: malformed MJCF: {exc}") from exc
 
 
 def load_scene(task: TaskConfig, terrain: str = "flat", seed: int = 0) -> Scene:
     """Compile ``task``'s scene with ``terrain`` laid out from ``seed``."""
-    spec = load_spec(task.scene_file)
+    spec = load_spec(task.scene_file, (task.model_file,))
     add_terrain(spec, terrain, seed, task.terrains.get(terrain, {}), task.path)
-    model = compile_spec(spec, task.scene_file)
+    model = compile_spec(spec, task.scene_file, task.model_file)
     return index_scene(model, task)
 
 
@@ -94,7 +109,9 @@ def index_scene(model: mujoco.MjModel, task: TaskConfig) -> Scene:
         joint_names.append(joint.name)
     joint_ids = [model.joint(name).id for name in joint_names]
     joint_range = model.jnt_range[joint_ids].copy()
-    unlimited = [n for n, jid in zip(joint_names, joint_ids) if not model.jnt_limited[jid]]
+    unlimited = [
+        name for name, jid in zip(joint_names, joint_ids, strict=True) if not model.jnt_limited[jid]
+    ]
     if unlimited:
         raise ConfigError(f"{task.scene_file}: joints without a range: {', '.join(unlimited)}")
 
@@ -108,7 +125,7 @@ def index_scene(model: mujoco.MjModel, task: TaskConfig) -> Scene:
     if key < 0:
         raise ConfigError(
             f"{task.scene_file}: no keyframe named {task.home_keyframe!r}; "
-            "add <key name=\"home\" .../> to the model"
+            'add <key name="home" .../> to the model'
         )
     return Scene(
         model=model,

@@ -80,7 +80,5 @@ def make_task(fitness: FitnessConfig) -> Task:
 
     tasks = {"spider": SpiderTask}
     if fitness.type not in tasks:
-        raise ConfigError(
-            f"unknown fitness type {fitness.type!r}; valid types: {', '.join(tasks)}"
-        )
+        raise ConfigError(f"unknown fitness type {fitness.type!r}; valid types: {', '.join(tasks)}")
     return tasks[fitness.type](fitness)

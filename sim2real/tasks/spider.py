@@ -39,9 +39,7 @@ class SpiderTask:
         )
         flipped = np.any(up_z(quat) < self.config.flip_up_z, axis=1)
         fitness = (
-            distance
-            - self.config.lateral_penalty * lateral
-            - self.config.flip_penalty * flipped
+            distance - self.config.lateral_penalty * lateral - self.config.flip_penalty * flipped
         )
         diverged = np.asarray(diverged, dtype=bool)
         fitness = np.where(diverged, DIVERGED_FITNESS, fitness)
