@@ -53,3 +53,25 @@ def character_dir(name_or_path: str | Path) -> Path:
         f"unknown character {str(name_or_path)!r}; valid characters: {valid} "
         "(or pass the path of a model folder that holds a task.toml)"
     )
+
+
+def actuated_joints(name: str) -> tuple[str, ...]:
+    """The joints a bundled character's actuators drive, in actuator order.
+
+    Read from ``<name>.xml`` with the standard library's XML parser, so that the
+    hardware side (which must not import MuJoCo) can check rig files against it.
+    """
+    import xml.etree.ElementTree as ET
+
+    model_file = character_dir(name) / f"{name}.xml"
+    try:
+        root = ET.parse(model_file).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ConfigError(f"{model_file}: cannot read the model's actuators: {exc}") from exc
+    joints = []
+    for actuator in root.iter("actuator"):
+        for element in actuator:
+            joint = element.get("joint")
+            if joint:
+                joints.append(joint)
+    return tuple(joints)

@@ -194,6 +194,10 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("run_dir", type=Path, help="a run directory")
 
     sub.add_parser("characters", help="list the bundled characters and terrains")
+
+    from sim2real.cli_hw import add_hw_parser
+
+    add_hw_parser(sub)
     return parser
 
 
@@ -343,6 +347,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _plot(args)
         if args.command == "characters":
             return _characters()
+        if args.command == "hw":
+            from sim2real.cli_hw import run_hw
+
+            return run_hw(args)
     except (ConfigError, PolicyMismatchError) as exc:
         print(f"sim2real {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -358,4 +366,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def entry_point() -> None:
     """Console-script entry: ``sys.exit(main())``."""
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        sys.exit(0)

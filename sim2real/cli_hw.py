@@ -1,0 +1,455 @@
+"""``sim2real hw``: the tools a builder uses while putting a servo rig together.
+
+Every command takes ``--mock`` to run against in-process MockBus servos instead of
+a serial port; ``--mock-fault KIND:ID`` (repeatable) injects a fault into them:
+``missing:ID`` (the servo never answers), ``overload:ID`` (hardware error, torque
+off until reboot), ``timeout:ID`` (its next 50 transfers time out),
+``model:ID=NAME`` (the servo is another model, e.g. ``model:3=XM430-W350``).
+Torque is turned off in ``finally`` by every command that may have turned it on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from sim2real.errors import BusError, ConfigError
+from sim2real.hal.bus import RegisterBus, ServoHealth, describe
+from sim2real.hal.rig import RigConfig, bare_rig, default_rig_path, load_rig, rig_to_toml
+from sim2real.servos.models import (
+    BAUD_RATES,
+    XL430_W250,
+    decode_hardware_error,
+    servo_model_by_number,
+)
+
+FAULT_HELP = (
+    "with --mock: inject a fault, KIND:ID with KIND missing, overload, timeout, or "
+    "model:ID=NAME (repeatable)"
+)
+
+
+def add_hw_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``sim2real hw ...`` on the top-level subparsers."""
+    hw = sub.add_parser(
+        "hw",
+        help="servo rig tools: scan, check, calibrate, set-id, configure, monitor, torque-off",
+        description="Tools for building and checking a Dynamixel servo rig. Every command "
+        "takes --mock to run against simulated servos; --mock-fault injects faults.",
+    )
+    cmds = hw.add_subparsers(dest="hw_command", metavar="HW_COMMAND", required=True)
+
+    def common(parser: argparse.ArgumentParser, rig: bool = True) -> None:
+        if rig:
+            parser.add_argument(
+                "--rig",
+                type=Path,
+                default=None,
+                help="rig file (default: the bundled hardware/spider_rig.toml)",
+            )
+        parser.add_argument("--port", default=None, help="serial device (default: the rig's)")
+        parser.add_argument(
+            "--baud", type=int, default=None, help="bit/s (default: the rig's, 1000000)"
+        )
+        parser.add_argument("--mock", action="store_true", help="simulated servos, no hardware")
+        parser.add_argument(
+            "--mock-fault", action="append", default=[], metavar="KIND:ID", help=FAULT_HELP
+        )
+
+    scan = cmds.add_parser("scan", help="find servos: ids, models, firmware")
+    common(scan, rig=False)
+    scan.add_argument(
+        "--all-bauds", action="store_true", help="try every Dynamixel baud rate, not just --baud"
+    )
+    scan.add_argument("--json", action="store_true", help="print JSON")
+
+    check = cmds.add_parser(
+        "check",
+        help="every servo present, right model, voltage/temperature/errors fine",
+        description="Exit status 0 only when every servo of the rig is present, is the "
+        "rig's model and is healthy.",
+    )
+    common(check)
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+
+    calibrate = cmds.add_parser(
+        "calibrate",
+        help="measure zero offsets in the neutral stance, write a new rig file",
+        description="Turns torque off so you can move the legs by hand into the neutral "
+        "stance (the model's home pose: all joint angles 0), reads every servo, and writes "
+        "the readings as zero_ticks into a new rig file.",
+    )
+    common(calibrate)
+    calibrate.add_argument("-o", "--out", type=Path, required=True, help="new rig file")
+    calibrate.add_argument(
+        "--yes",
+        action="store_true",
+        help="do not wait for Enter (the rig is already in its stance)",
+    )
+    calibrate.add_argument("--force", action="store_true", help="overwrite --out")
+
+    set_id = cmds.add_parser("set-id", help="change one servo's id (connect it alone)")
+    common(set_id, rig=False)
+    set_id.add_argument("--from", dest="from_id", type=int, required=True, help="current id")
+    set_id.add_argument("--to", dest="to_id", type=int, required=True, help="new id (0..252)")
+
+    configure = cmds.add_parser(
+        "configure", help="write return delay, mode, limits, gains, watchdog to every servo"
+    )
+    common(configure)
+
+    monitor = cmds.add_parser("monitor", help="live table of positions, load, temperature")
+    common(monitor)
+    monitor.add_argument("--seconds", type=float, default=None, help="stop after X s")
+    monitor.add_argument("--rate", type=float, default=10.0, help="refreshes per second (10)")
+
+    torque_off = cmds.add_parser("torque-off", help="turn every servo's torque off")
+    common(torque_off)
+
+    reboot = cmds.add_parser("reboot", help="reboot a servo to clear a shutdown")
+    common(reboot)
+    reboot.add_argument("--joint", required=True, help="joint name of the servo")
+
+
+# --- buses ---------------------------------------------------------------------------
+
+
+def _parse_faults(specs: list[str], rig: RigConfig) -> dict[str, Any]:
+    faults: dict[str, Any] = {
+        "missing_ids": set(),
+        "wrong_models": {},
+        "overload": [],
+        "timeout": [],
+    }
+    for spec in specs:
+        kind, _, rest = spec.partition(":")
+        try:
+            if kind == "model":
+                servo_id, _, name = rest.partition("=")
+                faults["wrong_models"][int(servo_id)] = name
+            elif kind in ("missing", "overload", "timeout"):
+                servo_id = int(rest)
+                if kind == "missing":
+                    faults["missing_ids"].add(servo_id)
+                else:
+                    faults[kind].append(servo_id)
+            else:
+                raise ValueError(kind)
+        except ValueError as exc:
+            raise ConfigError(
+                f"--mock-fault {spec!r}: expected missing:ID, overload:ID, timeout:ID or "
+                "model:ID=NAME"
+            ) from exc
+        ids = [int(rest.partition("=")[0])]
+        if rig.joints and ids[0] not in rig.ids:
+            raise ConfigError(f"--mock-fault {spec!r}: id {ids[0]} is not in {rig.path}")
+    return faults
+
+
+def make_bus(args: argparse.Namespace, rig: RigConfig, baud: int | None = None) -> RegisterBus:
+    """A MockBus (``--mock``) or a DynamixelBus on ``--port``/the rig's port."""
+    if args.mock:
+        from sim2real.hal.mock import MockBus
+
+        faults = _parse_faults(args.mock_fault, rig)
+        bus = MockBus(
+            rig=rig, missing_ids=faults["missing_ids"], wrong_models=faults["wrong_models"]
+        )
+        for servo_id in faults["overload"]:
+            bus.inject_overload(servo_id)
+        for servo_id in faults["timeout"]:
+            bus.inject_timeouts(servo_id, 50)
+        return bus
+    if args.mock_fault:
+        raise ConfigError("--mock-fault needs --mock")
+    from sim2real.hal.dynamixel import DynamixelBus
+
+    return DynamixelBus(rig=rig, port_name=args.port, baud=baud or args.baud)
+
+
+def _rig(args: argparse.Namespace) -> RigConfig:
+    return load_rig(args.rig or default_rig_path())
+
+
+# --- commands ------------------------------------------------------------------------
+
+
+def cmd_scan(args: argparse.Namespace) -> int:
+    if args.mock:
+        rig = load_rig(default_rig_path())
+    else:
+        rig = bare_rig(args.port or "/dev/ttyUSB0", args.baud or 1_000_000)
+    bauds = sorted(BAUD_RATES.values()) if args.all_bauds else [args.baud or rig.baud]
+    found = []
+    for baud in bauds:
+        with make_bus(args, rig, baud) as bus:
+            for info in bus.scan():
+                found.append(
+                    {
+                        "id": info.servo_id,
+                        "model": info.model_name,
+                        "model_number": info.model_number,
+                        "firmware": info.firmware,
+                        "baud": baud,
+                    }
+                )
+    if args.json:
+        print(json.dumps({"servos": found}))
+    else:
+        for item in found:
+            print(
+                f"id {item['id']:3d}  {item['model']:<12s} firmware {item['firmware']:3d}  "
+                f"{item['baud']} bit/s"
+            )
+        print(f"{len(found)} servo(s) found")
+    return 0
+
+
+def _check_one(bus: RegisterBus, rig: RigConfig, joint_name: str) -> dict[str, Any]:
+    joint = rig.joint(joint_name)
+    row: dict[str, Any] = {
+        "joint": joint.name,
+        "id": joint.servo_id,
+        "model": None,
+        "present": False,
+        "voltage_v": None,
+        "temperature_c": None,
+        "hardware_error": None,
+        "ok": False,
+        "problems": [],
+    }
+    info = bus.ping(joint.name)
+    if info is None:
+        row["problems"].append("no answer: check its cable, power and id")
+        return row
+    row["present"] = True
+    row["model"] = info.model_name
+    if info.model_number != joint.model.model_number:
+        row["problems"].append(f"is a {info.model_name}, the rig expects {joint.model.name}")
+    table = (servo_model_by_number(info.model_number) or joint.model).table
+
+    def read(name: str) -> int:
+        return bus.peek(joint.servo_id, table[name])
+
+    try:
+        health = ServoHealth(
+            joint.name,
+            joint.servo_id,
+            read("present_input_voltage") / 10.0,
+            float(read("present_temperature")),
+            read("hardware_error_status"),
+        )
+    except BusError as exc:
+        row["problems"].append(str(exc))
+        return row
+    limits = rig.health
+    row.update(
+        voltage_v=health.voltage_v,
+        temperature_c=health.temperature_c,
+        hardware_error=health.hardware_error,
+    )
+    if health.hardware_error:
+        row["problems"].append(
+            ", ".join(decode_hardware_error(health.hardware_error))
+            + ": torque is off until `sim2real hw reboot`"
+        )
+    if not limits.min_voltage_v <= health.voltage_v <= limits.max_voltage_v:
+        row["problems"].append(
+            f"supply {health.voltage_v:.1f} V outside "
+            f"[{limits.min_voltage_v}, {limits.max_voltage_v}] V"
+        )
+    if health.temperature_c > limits.max_temperature_c:
+        row["problems"].append(
+            f"{health.temperature_c:.0f} degC above {limits.max_temperature_c} degC"
+        )
+    row["ok"] = not row["problems"]
+    return row
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    with make_bus(args, rig) as bus:
+        rows = [_check_one(bus, rig, name) for name in rig.joint_names]
+    ok = all(r["ok"] for r in rows)
+    if args.json:
+        print(json.dumps({"ok": ok, "rig": str(rig.path), "servos": rows}))
+    else:
+        for r in rows:
+            state = "ok" if r["ok"] else "FAIL"
+            detail = (
+                f"{r['model']}, {r['voltage_v']:.1f} V, {r['temperature_c']:.0f} degC"
+                if r["voltage_v"] is not None
+                else ""
+            )
+            print(
+                f"{state:4s}  id {r['id']:3d}  {r['joint']:<10s} {detail}"
+                + ("" if r["ok"] else f"  <- {'; '.join(r['problems'])}")
+            )
+        bad = [r for r in rows if not r["ok"]]
+        print(
+            f"{len(rows) - len(bad)}/{len(rows)} servos ok"
+            + (
+                ""
+                if ok
+                else ": " + ", ".join(f"{describe(rig.joint(r['joint']), r['id'])}" for r in bad)
+            )
+        )
+    return 0 if ok else 1
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    if args.out.exists() and not args.force:
+        raise ConfigError(f"-o {args.out}: exists; pick another file or pass --force")
+    with make_bus(args, rig) as bus:
+        try:
+            bus.set_torque(False)
+            if not args.yes:
+                input(
+                    "Torque is off. Put the rig in its neutral stance (all joints at 0: legs "
+                    "straight out, feet on the ground), then press Enter... "
+                )
+            zeros = {j.name: bus.read_register(j, "present_position") for j in rig.joints}
+        finally:
+            bus.set_torque(False)
+    new = rig.with_zero_ticks(zeros)
+    text = rig_to_toml(new)
+    tmp = args.out.with_name(f".{args.out.name}.tmp")
+    tmp.write_text(text)
+    try:
+        load_rig(tmp)  # the new offsets must keep every limit inside the servo's range
+    except ConfigError as exc:
+        tmp.unlink()
+        raise ConfigError(f"calibration rejected: {exc}") from exc
+    tmp.replace(args.out)
+    print(f"{'joint':<10s} {'id':>3s} {'old zero':>9s} {'new zero':>9s} {'change':>9s}")
+    for joint in rig.joints:
+        old, new_zero = joint.calibration.zero_ticks, zeros[joint.name]
+        change = (new_zero - old) * joint.calibration.rad_per_tick * 57.29578
+        print(f"{joint.name:<10s} {joint.servo_id:3d} {old:9d} {new_zero:9d} {change:8.1f}°")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_set_id(args: argparse.Namespace) -> int:
+    if not 0 <= args.to_id <= 252:
+        raise ConfigError(f"--to {args.to_id}: Dynamixel ids are 0..252")
+    rig = (
+        load_rig(default_rig_path())
+        if args.mock
+        else bare_rig(args.port or "/dev/ttyUSB0", args.baud or 1_000_000)
+    )
+    table = XL430_W250.table  # ID and Torque Enable sit at the same addresses on every X servo
+    with make_bus(args, rig) as bus:
+        if not bus.answers(args.from_id):
+            raise BusError(f"servo id {args.from_id} does not answer; run `sim2real hw scan`")
+        if bus.answers(args.to_id):
+            raise ConfigError(f"--to {args.to_id}: a servo with that id is already on the bus")
+        for name, value in (("torque_enable", 0), ("id", args.to_id)):  # ID is in EEPROM
+            error = bus.poke(args.from_id, table[name], value)
+            if error & 0x7F:
+                raise BusError(
+                    f"servo id {args.from_id}: writing {name} refused (status 0x{error:02x})"
+                )
+        if not bus.answers(args.to_id):
+            raise BusError(f"servo id {args.to_id} does not answer after the change")
+    print(f"servo id {args.from_id} is now id {args.to_id}")
+    return 0
+
+
+def cmd_configure(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    with make_bus(args, rig) as bus:
+        try:
+            bus.configure()
+        finally:
+            bus.set_torque(False)
+    g = rig.gains
+    print(
+        f"configured {len(rig.joints)} servos: return delay {rig.return_delay_us} us, position "
+        f"mode, limits from {rig.path.name}, P/I/D {g.position_p}/{g.position_i}/"
+        f"{g.position_d}, bus watchdog {rig.watchdog_ms} ms; torque is off"
+    )
+    return 0
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    period = 1.0 / max(args.rate, 0.1)
+    tty = sys.stdout.isatty()
+    started = time.monotonic()
+    health: dict[str, ServoHealth] = {}
+    last_health = -1e9
+    with make_bus(args, rig) as bus:
+        try:
+            while args.seconds is None or time.monotonic() - started < args.seconds:
+                state = bus.read_state()
+                if time.monotonic() - last_health >= 1.0:
+                    health = {h.joint: h for h in bus.read_health()}
+                    last_health = time.monotonic()
+                lines = [
+                    f"{'joint':<10s} {'id':>3s} {'pos deg':>8s} {'vel deg/s':>9s} "
+                    f"{'load %':>7s} {'V':>5s} {'degC':>5s}  errors"
+                ]
+                for joint in rig.joints:
+                    h = health.get(joint.name)
+                    lines.append(
+                        f"{joint.name:<10s} {joint.servo_id:3d} "
+                        f"{state.position[joint.name] * 57.29578:8.1f} "
+                        f"{state.velocity[joint.name] * 57.29578:9.1f} "
+                        f"{state.load[joint.name] * 100:7.1f} "
+                        f"{h.voltage_v if h else float('nan'):5.1f} "
+                        f"{h.temperature_c if h else float('nan'):5.0f}  "
+                        f"{', '.join(h.errors) if h else ''}"
+                    )
+                lines.append(
+                    f"retries {bus.stats.retries}, failed transfers "
+                    f"{bus.stats.failures}  (Ctrl-C to stop)"
+                )
+                print(("\x1b[H\x1b[2J" if tty else "") + "\n".join(lines), flush=True)
+                time.sleep(period)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def cmd_torque_off(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    with make_bus(args, rig) as bus:
+        bus.set_torque(False)
+        still_on = [j for j in rig.joints if bus.read_register(j, "torque_enable")]
+    if still_on:
+        raise BusError("torque still on: " + ", ".join(describe(j, j.servo_id) for j in still_on))
+    print(f"torque off on all {len(rig.joints)} servos")
+    return 0
+
+
+def cmd_reboot(args: argparse.Namespace) -> int:
+    rig = _rig(args)
+    with make_bus(args, rig) as bus:
+        bus.reboot(args.joint)
+        joint = rig.joint(args.joint)
+        errors = bus.read_register(joint, "hardware_error_status")
+    print(f"rebooted {describe(joint, joint.servo_id)}; hardware error status now 0x{errors:02x}")
+    return 0
+
+
+COMMANDS = {
+    "scan": cmd_scan,
+    "check": cmd_check,
+    "calibrate": cmd_calibrate,
+    "set-id": cmd_set_id,
+    "configure": cmd_configure,
+    "monitor": cmd_monitor,
+    "torque-off": cmd_torque_off,
+    "reboot": cmd_reboot,
+}
+
+
+def run_hw(args: argparse.Namespace) -> int:
+    """Dispatch ``sim2real hw <command>``; errors propagate to ``cli.main``."""
+    return COMMANDS[args.hw_command](args)

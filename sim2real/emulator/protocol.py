@@ -1,0 +1,144 @@
+"""Dynamixel Protocol 2.0 framing: CRC-16, byte stuffing, packets in both directions.
+
+Instruction: ``FF FF FD 00 | ID | LEN_L LEN_H | INST | params | CRC_L CRC_H``;
+status: the same with INST 0x55 and an error byte before the params. LEN counts
+INST, (error,) params and CRC, after stuffing. Stuffing: from INST to the last
+param, every ``FF FF FD`` is sent as ``FF FF FD FD``. CRC-16: polynomial 0x8005,
+initial value 0, MSB first, no reflection, over header..last stuffed param.
+Source: ROBOTIS e-Manual, "DYNAMIXEL Protocol 2.0" and "CRC calculation".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+HEADER = b"\xff\xff\xfd\x00"
+BROADCAST_ID = 0xFE
+STATUS = 0x55
+
+PING, READ, WRITE, REG_WRITE, ACTION, FACTORY_RESET = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+REBOOT, CLEAR = 0x08, 0x10
+SYNC_READ, SYNC_WRITE, FAST_SYNC_READ = 0x82, 0x83, 0x8A
+BULK_READ, BULK_WRITE, FAST_BULK_READ = 0x92, 0x93, 0x9A
+
+#: status error numbers (bits 0-6 of the error byte); bit 7 is the Alert flag
+RESULT_FAIL, INSTRUCTION_ERROR, CRC_ERROR = 0x01, 0x02, 0x03
+DATA_RANGE_ERROR, DATA_LENGTH_ERROR, DATA_LIMIT_ERROR, ACCESS_ERROR = 0x04, 0x05, 0x06, 0x07
+ALERT = 0x80
+
+
+def _crc_table() -> list[int]:
+    table = []
+    for i in range(256):
+        crc = i << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x8005) if crc & 0x8000 else (crc << 1)
+        table.append(crc & 0xFFFF)
+    return table
+
+
+_CRC_TABLE = _crc_table()
+
+
+def crc16(data: bytes) -> int:
+    """Dynamixel CRC-16 of ``data`` (check value of b"123456789": 0xFEE8)."""
+    crc = 0
+    for byte in data:
+        crc = ((crc << 8) ^ _CRC_TABLE[((crc >> 8) ^ byte) & 0xFF]) & 0xFFFF
+    return crc
+
+
+def stuff(body: bytes) -> bytes:
+    """Insert an FD after every FF FF FD in ``body`` (INST through the last param)."""
+    out = bytearray()
+    for byte in body:
+        out.append(byte)
+        if len(out) >= 3 and out[-3:] == b"\xff\xff\xfd":
+            out.append(0xFD)
+    return bytes(out)
+
+
+def unstuff(body: bytes) -> bytes:
+    """Remove the FD that stuffing added after each FF FF FD."""
+    out = bytearray()
+    i = 0
+    while i < len(body):
+        out.append(body[i])
+        if (
+            len(out) >= 3
+            and out[-3:] == b"\xff\xff\xfd"
+            and i + 1 < len(body)
+            and (body[i + 1] == 0xFD)
+        ):
+            i += 1  # skip the stuffed FD
+        i += 1
+    return bytes(out)
+
+
+def build_packet(servo_id: int, body: bytes) -> bytes:
+    """A whole packet around ``body`` = INST (+ error) + params, unstuffed."""
+    stuffed = stuff(body)
+    length = len(stuffed) + 2
+    head = HEADER + bytes([servo_id, length & 0xFF, length >> 8])
+    crc = crc16(head + stuffed)
+    return head + stuffed + bytes([crc & 0xFF, crc >> 8])
+
+
+def instruction(servo_id: int, inst: int, params: bytes = b"") -> bytes:
+    return build_packet(servo_id, bytes([inst]) + bytes(params))
+
+
+def status(servo_id: int, error: int, params: bytes = b"") -> bytes:
+    return build_packet(servo_id, bytes([STATUS, error]) + bytes(params))
+
+
+@dataclass(frozen=True)
+class Packet:
+    """A received packet. ``crc_ok`` False: answer with a CRC error, params unusable."""
+
+    servo_id: int
+    inst: int
+    params: bytes
+    crc_ok: bool = True
+    raw_length: int = 0
+
+
+class PacketReader:
+    """Splits a byte stream into packets, skipping garbage between them."""
+
+    def __init__(self) -> None:
+        self.buffer = bytearray()
+
+    def feed(self, data: bytes) -> list[Packet]:
+        self.buffer += data
+        packets = []
+        while True:
+            packet = self._next()
+            if packet is None:
+                return packets
+            packets.append(packet)
+
+    def _next(self) -> Packet | None:
+        while True:
+            start = self.buffer.find(HEADER)
+            if start < 0:
+                # keep a possible partial header at the end
+                keep = 3 if len(self.buffer) >= 3 else len(self.buffer)
+                del self.buffer[: len(self.buffer) - keep]
+                return None
+            del self.buffer[:start]
+            if len(self.buffer) < 7:
+                return None
+            length = self.buffer[5] | (self.buffer[6] << 8)
+            if length < 3:  # too short to hold INST and CRC: not a packet start
+                del self.buffer[:1]
+                continue
+            total = 7 + length
+            if len(self.buffer) < total:
+                return None
+            raw = bytes(self.buffer[:total])
+            del self.buffer[:total]
+            crc = raw[-2] | (raw[-1] << 8)
+            body = unstuff(raw[7:-2])
+            ok = crc16(raw[:-2]) == crc
+            return Packet(raw[4], body[0], body[1:], ok, total)

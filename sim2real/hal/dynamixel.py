@@ -1,0 +1,126 @@
+"""DynamixelBus: the ServoBus backend on ROBOTIS's dynamixel_sdk (Protocol 2.0).
+
+The SDK's PortHandler and PacketHandler can be injected (a fake port in tests, a
+pty to the virtual chain in dry-runs); by default they are made from the rig's
+port name. State is read with one GroupSyncRead of the contiguous block
+Present Load/Current .. Present Position (addresses 126..135); goals go out as
+one GroupSyncWrite. The SDK drops each servo's error byte in sync reads, so
+hardware errors are read from address 70 by ``read_health`` at a lower rate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from sim2real.errors import BusError
+from sim2real.hal.bus import RegisterBus, TransferError
+
+
+def _sdk() -> Any:
+    try:
+        import dynamixel_sdk
+    except ImportError as exc:  # pragma: no cover - it is a dependency
+        raise BusError("dynamixel_sdk is not installed: pip install dynamixel-sdk") from exc
+    return dynamixel_sdk
+
+
+@dataclass
+class DynamixelBus(RegisterBus):
+    """A ServoBus on real (or virtual) Dynamixel servos.
+
+    Attributes:
+        port_name: serial device (default: the rig's ``port``).
+        baud: bit/s (default: the rig's ``baud``).
+        port_handler, packet_handler: SDK objects to use instead of new ones.
+    """
+
+    port_name: str | None = None
+    baud: int | None = None
+    port_handler: Any = None
+    packet_handler: Any = None
+
+    def __post_init__(self) -> None:
+        sdk = _sdk()
+        self.port_name = self.port_name or self.rig.port
+        self.baud = self.baud or self.rig.baud
+        self.port = self.port_handler or sdk.PortHandler(self.port_name)
+        self.ph = self.packet_handler or sdk.PacketHandler(2.0)
+        self._sdk = sdk
+        self._sync_reads: dict[tuple[int, int, tuple[int, ...]], Any] = {}
+
+    def _result(self, result: int, servo_id: int | None, what: str) -> None:
+        if result != self._sdk.COMM_SUCCESS:
+            raise TransferError(f"{what}: {self.ph.getTxRxResult(result)}", servo_id)
+
+    # --- raw transfers ----------------------------------------------------------------
+
+    def _raw_open(self) -> None:
+        try:
+            opened = self.port.openPort()
+        except Exception as exc:  # pyserial raises SerialException, OSError, ...
+            opened = False
+            reason = f" ({exc})"
+        else:
+            reason = ""
+        if not opened:
+            raise BusError(
+                f"cannot open serial port {self.port_name}{reason}. Is the U2D2 plugged in "
+                "(`ls /dev/ttyUSB* /dev/ttyACM*`)? Are you in the dialout group? Use --port to "
+                "pick another device, or --mock to run without hardware."
+            )
+        if not self.port.setBaudRate(self.baud):
+            self.port.closePort()
+            raise BusError(f"{self.port_name}: cannot set the baud rate to {self.baud} bit/s")
+
+    def _raw_close(self) -> None:
+        self.port.closePort()
+
+    def _raw_clear(self) -> None:
+        self.port.clearPort()
+
+    def _raw_ping(self, servo_id: int) -> tuple[int, int] | None:
+        model, result, _ = self.ph.ping(self.port, servo_id)
+        if result != self._sdk.COMM_SUCCESS:
+            return None
+        firmware, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, 6)
+        return model, firmware if result == self._sdk.COMM_SUCCESS else 0
+
+    def _raw_broadcast_ping(self) -> dict[int, tuple[int, int]]:
+        found, result = self.ph.broadcastPing(self.port)
+        if result != self._sdk.COMM_SUCCESS and not found:
+            return {}
+        return {int(i): (int(v[0]), int(v[1])) for i, v in found.items()}
+
+    def _raw_read(self, servo_id: int, address: int, size: int) -> tuple[bytes, int]:
+        data, result, error = self.ph.readTxRx(self.port, servo_id, address, size)
+        self._result(result, servo_id, f"read {size} bytes at {address}")
+        return bytes(data), int(error)
+
+    def _raw_write(self, servo_id: int, address: int, data: bytes) -> int:
+        result, error = self.ph.writeTxRx(self.port, servo_id, address, len(data), list(data))
+        self._result(result, servo_id, f"write {len(data)} bytes at {address}")
+        return int(error)
+
+    def _raw_sync_write(self, address: int, size: int, data: Mapping[int, bytes]) -> None:
+        group = self._sdk.GroupSyncWrite(self.port, self.ph, address, size)
+        for servo_id, payload in data.items():
+            group.addParam(servo_id, list(payload))
+        self._result(group.txPacket(), None, "sync write")
+
+    def _raw_sync_read(self, address: int, size: int, ids: list[int]) -> dict[int, bytes]:
+        key = (address, size, tuple(ids))
+        group = self._sync_reads.get(key)
+        if group is None:
+            group = self._sdk.GroupSyncRead(self.port, self.ph, address, size)
+            for servo_id in ids:
+                group.addParam(servo_id)
+            self._sync_reads[key] = group
+        self._result(group.txRxPacket(), None, "sync read")
+        return {servo_id: bytes(group.data_dict[servo_id]) for servo_id in ids}
+
+    def _raw_reboot(self, servo_id: int) -> int:
+        result, error = self.ph.reboot(self.port, servo_id)
+        self._result(result, servo_id, "reboot")
+        return int(error)

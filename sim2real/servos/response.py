@@ -1,0 +1,146 @@
+"""How a position-controlled servo moves: the firmware's PD law on a DC motor.
+
+The firmware law (``pd_torque``) is kept apart from the motor physics
+(``ServoResponse.step``), as in Rhoban's BAM: the law asks for a torque; the
+motor delivers it only within the torque-speed line (stall torque at rest,
+zero at the no-load speed) and the PWM limit. The output shaft integrates
+torque over the reflected rotor inertia plus the load's. Temperature rises
+with the square of the delivered torque. An overload is a torque demand at the
+motor's limit held for ``overload_seconds``; it is the firmware that then turns
+torque off (see the users of this class). Pure Python, deterministic: time only
+advances through ``step(dt)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sim2real.servos.specs import ServoSpec
+
+
+@dataclass
+class ResponseParams:
+    """Motor and load parameters of one servo [SI].
+
+    Attributes:
+        inertia: reflected rotor inertia plus load inertia at the output [kg·m²].
+        friction: Coulomb friction at the output [N·m].
+        ambient_c: ambient temperature [°C].
+        heat_c_per_s: heating rate at stall torque [°C/s].
+        cooling_s: thermal time constant [s].
+        overload_seconds: how long a saturated torque demand lasts before an overload.
+    """
+
+    inertia: float = 0.006
+    friction: float = 0.03
+    ambient_c: float = 25.0
+    heat_c_per_s: float = 1.0
+    cooling_s: float = 300.0
+    overload_seconds: float = 2.0
+
+
+class ServoResponse:
+    """State and dynamics of one servo's output shaft.
+
+    Args:
+        spec: the servo model's specs.
+        voltage_v: supply voltage [V]; stall torque and no-load speed scale with it.
+        params: motor and load parameters.
+        position_rad: initial shaft angle [rad] (0 = encoder tick 0).
+    """
+
+    def __init__(
+        self,
+        spec: ServoSpec,
+        voltage_v: float,
+        params: ResponseParams | None = None,
+        position_rad: float = math.pi,
+    ) -> None:
+        self.spec = spec
+        self.params = params or ResponseParams()
+        self.voltage_v = voltage_v
+        self.position = position_rad
+        self.velocity = 0.0
+        self.torque = 0.0
+        self.temperature = self.params.ambient_c
+        self.saturated_for = 0.0
+
+    @property
+    def stall_torque(self) -> float:
+        return self.spec.stall_torque_at(self.voltage_v)
+
+    @property
+    def no_load_speed(self) -> float:
+        return self.spec.no_load_speed_at(self.voltage_v)
+
+    @staticmethod
+    def pd_torque(kp: float, kv: float, goal: float, position: float, velocity: float) -> float:
+        """The firmware's PD law [N·m] (kp [N·m/rad], kv [N·m·s/rad])."""
+        return kp * (goal - position) - kv * velocity
+
+    def available_torque(self, demand: float, pwm_fraction: float = 1.0) -> float:
+        """Clip a torque demand to the torque-speed line and the PWM limit [N·m].
+
+        Turning in the direction of the demand, the motor's back-EMF leaves
+        ``stall * (1 - speed / no_load_speed)``; braking, the full stall torque.
+        """
+        stall = self.stall_torque * pwm_fraction
+        along = self.velocity * math.copysign(1.0, demand)
+        if along > 0.0:
+            limit = stall * max(0.0, 1.0 - along / (self.no_load_speed * pwm_fraction + 1e-12))
+        else:
+            limit = stall
+        return max(-limit, min(limit, demand))
+
+    def step(
+        self,
+        dt: float,
+        goal: float | None,
+        kp: float,
+        kv: float,
+        pwm_fraction: float = 1.0,
+        external_torque: float = 0.0,
+        substep: float = 0.001,
+    ) -> None:
+        """Advance ``dt`` [s]; ``goal`` None means torque off (the shaft coasts)."""
+        remaining = dt
+        while remaining > 1e-12:
+            h = min(substep, remaining)
+            remaining -= h
+            if goal is None:
+                demand = 0.0
+                self.torque = 0.0
+                self.saturated_for = 0.0
+            else:
+                demand = self.pd_torque(kp, kv, goal, self.position, self.velocity)
+                self.torque = self.available_torque(demand, pwm_fraction)
+                at_limit = abs(demand) > abs(self.torque) + 1e-9
+                self.saturated_for = self.saturated_for + h if at_limit else 0.0
+            net = self.torque + external_torque
+            # Coulomb friction holds a slow shaft and opposes a moving one, never reverses it
+            if abs(self.velocity) < 1e-6 and abs(net) <= self.params.friction:
+                self.velocity = 0.0
+            else:
+                direction = self.velocity if abs(self.velocity) >= 1e-6 else net
+                net -= math.copysign(self.params.friction, direction)
+                new_velocity = self.velocity + h * net / self.params.inertia
+                self.velocity = 0.0 if new_velocity * self.velocity < 0.0 else new_velocity
+            self.position += h * self.velocity
+            self._heat(h)
+
+    def _heat(self, h: float) -> None:
+        p = self.params
+        load = self.torque / self.stall_torque if self.stall_torque else 0.0
+        heating = p.heat_c_per_s * load * load
+        cooling = (self.temperature - p.ambient_c) / p.cooling_s
+        self.temperature += h * (heating - cooling)
+
+    @property
+    def overloaded(self) -> bool:
+        return self.saturated_for >= self.params.overload_seconds
+
+    @property
+    def load_fraction(self) -> float:
+        """Delivered torque as a fraction of the stall torque (signed)."""
+        return self.torque / self.stall_torque if self.stall_torque else 0.0
