@@ -1,8 +1,9 @@
 """MockBus: servos simulated in process, for tests and dry-runs without a serial port.
 
-Each mock servo keeps a control table of raw values (defaults from
-``sim2real.servos``) and moves by ``ServoResponse`` (the firmware's PD law on a
-DC motor with torque and speed limits), quantized to 4096 ticks per turn. Time
+Each mock servo is a ``sim2real.servos.device.ServoDevice``: the control table
+with the firmware's access rules, watchdog and shutdowns, moved by
+``ServoResponse`` (the PD law on a DC motor with torque and speed limits),
+quantized to 4096 ticks per turn. Time
 comes only from the injected ``clock``: every transfer first advances the servos
 to ``clock()``, so tests that pass a ``ManualClock`` are deterministic.
 
@@ -18,15 +19,10 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-from sim2real.hal.bus import ALERT_BIT, RegisterBus, TransferError
+from sim2real.hal.bus import RegisterBus, TransferError
 from sim2real.hal.rig import RigJoint
-from sim2real.servos.gains import kp_from_register, kv_from_register
-from sim2real.servos.models import ServoModel, servo_model
-from sim2real.servos.response import ResponseParams, ServoResponse
-
-OVERLOAD_BIT, OVERHEAT_BIT = 0x20, 0x04
-#: Status errors: Data Range Error (4), Access Error (7)
-DATA_RANGE_ERROR, ACCESS_ERROR = 0x04, 0x07
+from sim2real.servos.device import OVERLOAD_BIT, ServoDevice
+from sim2real.servos.models import servo_model
 
 
 class ManualClock:
@@ -42,130 +38,8 @@ class ManualClock:
         self.now += seconds
 
 
-class MockServo:
-    """One simulated servo: raw registers plus motor dynamics."""
-
-    def __init__(self, servo_id: int, model: ServoModel, voltage_v: float, ticks: int) -> None:
-        self.model = model
-        self.regs = {r.name: (r.default or 0) for r in model.table}
-        self.regs["id"] = servo_id
-        self.regs["present_input_voltage"] = round(voltage_v * 10)
-        self.response = ServoResponse(
-            model.spec, voltage_v, ResponseParams(), position_rad=ticks * model.spec.rad_per_tick
-        )
-        self.regs["goal_position"] = ticks
-        self.last_host_time = 0.0
-        #: a torque the outside world applies to the shaft [N·m] (gravity, a blocked leg)
-        self.external_torque = 0.0
-        self._sync_presents()
-
-    @property
-    def torque_on(self) -> bool:
-        return bool(self.regs["torque_enable"])
-
-    def _sync_presents(self) -> None:
-        spec, r = self.model.spec, self.response
-        self.regs["present_position"] = round(r.position / spec.rad_per_tick)
-        self.regs["present_velocity"] = round(r.velocity / spec.velocity_unit_rad_s)
-        load = r.load_fraction
-        if "present_load" in self.regs:
-            self.regs["present_load"] = max(-1000, min(1000, round(load * 1000)))
-        else:
-            amps = load * spec.stall_current_a
-            self.regs["present_current"] = round(amps / spec.current_unit_a)
-        self.regs["present_temperature"] = round(r.temperature)
-        self.regs["moving"] = int(
-            abs(self.regs["present_velocity"]) > self.regs["moving_threshold"]
-        )
-
-    def advance(self, now: float, dt: float) -> None:
-        """Advance the dynamics by ``dt`` [s], ending at bus time ``now`` [s]."""
-        watchdog = self.regs["bus_watchdog"]
-        expiry = self.last_host_time + watchdog * 0.02
-        if self.torque_on and watchdog > 0 and now > expiry:
-            # the host went silent: move until the watchdog expires, then hold there
-            before = max(0.0, expiry - (now - dt))
-            self._move(before)
-            self.regs["bus_watchdog"] = -1
-            self.regs["goal_position"] = self.regs["present_position"]
-            dt -= before
-        self._move(dt)
-
-    def _move(self, dt: float) -> None:
-        if dt <= 0.0:
-            return
-        goal = None
-        if self.torque_on:
-            goal = self.regs["goal_position"] * self.model.spec.rad_per_tick
-        spec = self.model.spec
-        stall = spec.stall_torque_at(self.response.voltage_v)
-        kp = kp_from_register(self.regs["position_p_gain"], stall, spec.ticks_per_rev)
-        kv = kv_from_register(self.regs["position_d_gain"], stall, spec.ticks_per_rev)
-        pwm = self.regs["pwm_limit"] / 885.0
-        self.response.step(dt, goal, kp, kv, pwm, self.external_torque)
-        shutdown = self.regs["shutdown"]
-        if self.torque_on and self.response.overloaded and shutdown & OVERLOAD_BIT:
-            self.trip(OVERLOAD_BIT)
-        if self.response.temperature > self.regs["temperature_limit"] and shutdown & OVERHEAT_BIT:
-            self.trip(OVERHEAT_BIT)
-        self._sync_presents()
-
-    def trip(self, bit: int) -> None:
-        """A shutdown: latch the hardware error and turn torque off."""
-        self.regs["hardware_error_status"] |= bit
-        self.regs["torque_enable"] = 0
-
-    @property
-    def status_error(self) -> int:
-        return ALERT_BIT if self.regs["hardware_error_status"] else 0
-
-    def read(self, address: int, size: int) -> bytes:
-        out = bytearray(size)
-        for register in self.model.table.covering(address, size):
-            data = register.encode(self.regs[register.name])
-            for k in range(register.size):
-                offset = register.address + k - address
-                if 0 <= offset < size:
-                    out[offset] = data[k]
-        return bytes(out)
-
-    def write(self, address: int, data: bytes) -> int:
-        """Write raw bytes; returns the status error (0, or range/access error)."""
-        registers = self.model.table.covering(address, len(data))
-        updates = {}
-        for register in registers:
-            start = register.address - address
-            if start < 0 or start + register.size > len(data):
-                return DATA_RANGE_ERROR
-            if register.access.value == "R":
-                return ACCESS_ERROR
-            if register.area.value == "EEPROM" and self.torque_on:
-                return ACCESS_ERROR
-            value = register.decode(data[start : start + register.size])
-            if not register.in_range(value):
-                return DATA_RANGE_ERROR
-            updates[register.name] = value
-        if "goal_position" in updates:
-            lo, hi = self.regs["min_position_limit"], self.regs["max_position_limit"]
-            if self.regs["bus_watchdog"] == -1 or not lo <= updates["goal_position"] <= hi:
-                return DATA_RANGE_ERROR
-        if (
-            "torque_enable" in updates
-            and updates["torque_enable"]
-            and self.regs["hardware_error_status"]
-        ):
-            return self.status_error  # refused until reboot
-        self.regs.update(updates)
-        return self.status_error
-
-    def reboot(self) -> None:
-        """RAM back to defaults, hardware error cleared, torque off."""
-        for register in self.model.table:
-            if register.area.value == "RAM" and register.access.value == "RW":
-                self.regs[register.name] = register.default or 0
-        self.regs["hardware_error_status"] = 0
-        self.regs["goal_position"] = self.regs["present_position"]
-        self.response.saturated_for = 0.0
+class MockServo(ServoDevice):
+    """One simulated servo: the shared firmware model, used in process."""
 
 
 @dataclass
@@ -231,7 +105,7 @@ class MockBus(RegisterBus):
 
     def _heard(self, servo_id: int) -> None:
         if servo_id in self.servos and servo_id not in self.missing_ids:
-            self.servos[servo_id].last_host_time = self.clock()
+            self.servos[servo_id].heard(self.clock())
 
     # --- raw transfers ----------------------------------------------------------------
 
