@@ -110,6 +110,75 @@ def add_hw_parser(sub: argparse._SubParsersAction) -> None:
     torque_off = cmds.add_parser("torque-off", help="turn every servo's torque off")
     common(torque_off)
 
+    emulate = cmds.add_parser(
+        "emulate",
+        help="a virtual servo chain on a pseudo-terminal (prints its device path first)",
+        description="Emulate the rig's servos, byte for byte (Protocol 2.0), on a pty. The "
+        "first line printed is the device path to pass as --port; a JSON summary is printed "
+        "when it stops (Ctrl-C, SIGTERM, --seconds or an unplug).",
+    )
+    emulate.add_argument(
+        "--rig",
+        type=Path,
+        default=None,
+        help="rig file (default: the bundled hardware/spider_rig.toml)",
+    )
+    emulate.add_argument(
+        "--physics",
+        action="store_true",
+        help="move the servos by a MuJoCo simulation of the rig's character",
+    )
+    emulate.add_argument("--terrain", default="flat", help="terrain of the physics (flat)")
+    emulate.add_argument(
+        "--wire-timing",
+        action="store_true",
+        help="delay replies by their bytes' time at the baud + return delay",
+    )
+    emulate.add_argument(
+        "--drop-id",
+        type=int,
+        action="append",
+        default=[],
+        metavar="ID",
+        help="never send this id's replies (repeatable)",
+    )
+    emulate.add_argument(
+        "--corrupt",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="corrupt each reply's CRC with probability P",
+    )
+    emulate.add_argument(
+        "--overload",
+        action="append",
+        default=[],
+        metavar="ID@T",
+        help="overload servo ID at T seconds (repeatable)",
+    )
+    emulate.add_argument(
+        "--unplug-at", type=float, default=None, metavar="T", help="close the pty at T seconds"
+    )
+    emulate.add_argument("--seconds", type=float, default=None, help="stop after X s")
+    emulate.add_argument("--seed", type=int, default=0, help="seed of --corrupt (0)")
+
+    bench = cmds.add_parser(
+        "bus-bench",
+        help="how fast the bus sustains one sync write + one sync read of every servo",
+        description="Paced at --rate, each cycle writes every goal (one sync write) and "
+        "reads every state (one sync read). Reports the rate achieved, the cycle time and "
+        "the retried and failed transfers. --emulator runs against `hw emulate` in its "
+        "own process.",
+    )
+    common(bench)
+    bench.add_argument(
+        "--emulator", action="store_true", help="start a virtual chain (wire timing off) and use it"
+    )
+    bench.add_argument("--wire-timing", action="store_true", help="with --emulator")
+    bench.add_argument("--rate", type=float, default=200.0, help="cycles per second (200)")
+    bench.add_argument("--seconds", type=float, default=10.0, help="duration (10 s)")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
+
     reboot = cmds.add_parser("reboot", help="reboot a servo to clear a shutdown")
     common(reboot)
     reboot.add_argument("--joint", required=True, help="joint name of the servo")
@@ -438,7 +507,114 @@ def cmd_reboot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_emulate(args: argparse.Namespace) -> int:
+    import signal
+
+    from sim2real.emulator.server import Emulator, Faults
+
+    rig = _rig(args)
+    overload = {}
+    for spec in args.overload:
+        servo_id, _, at = spec.partition("@")
+        try:
+            overload[int(servo_id)] = float(at)
+        except ValueError as exc:
+            raise ConfigError(f"--overload {spec!r}: expected ID@SECONDS, e.g. 7@3.0") from exc
+    if not 0.0 <= args.corrupt <= 1.0:
+        raise ConfigError(f"--corrupt {args.corrupt}: a probability is in [0, 1]")
+    faults = Faults(
+        drop_ids=set(args.drop_id),
+        corrupt_probability=args.corrupt,
+        overload_at=overload,
+        unplug_at=args.unplug_at,
+        seed=args.seed,
+    )
+    emulator = Emulator(
+        rig, physics=args.physics, wire_timing=args.wire_timing, faults=faults, terrain=args.terrain
+    )
+    print(emulator.path, flush=True)
+
+    def stop(signum: int, frame: object) -> None:
+        emulator.request_stop()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    if args.seconds is not None:
+        signal.setitimer(signal.ITIMER_REAL, args.seconds)
+        signal.signal(signal.SIGALRM, stop)
+    try:
+        emulator.serve_forever()
+    finally:
+        emulator.close()
+        print(json.dumps({**emulator.summary(), "unplugged": emulator.unplugged}), flush=True)
+    return 0
+
+
+def cmd_bus_bench(args: argparse.Namespace) -> int:
+    from sim2real.emulator.process import EmulatorProcess
+
+    rig = _rig(args)
+    emulator = None
+    if args.emulator:
+        emulator = EmulatorProcess(rig.path, wire_timing=args.wire_timing).start()
+        args.port = emulator.path
+    try:
+        report = _bus_bench(make_bus(args, rig), rig, args.rate, args.seconds)
+    finally:
+        if emulator is not None:
+            emulator.stop()
+    report["target"] = "emulator" if emulator else ("mock" if args.mock else args.port or rig.port)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(
+            f"{report['cycles']} cycles in {report['seconds']:.2f} s: {report['rate_hz']:.1f} Hz "
+            f"(asked {args.rate:g}); cycle mean {report['cycle_mean_ms']:.2f} ms, p99 "
+            f"{report['cycle_p99_ms']:.2f} ms; retries {report['retries']}, failed "
+            f"{report['failures']}, late cycles {report['late_cycles']}"
+        )
+    return 0 if report["failures"] == 0 else 1
+
+
+def _bus_bench(bus: RegisterBus, rig: RigConfig, rate: float, seconds: float) -> dict[str, Any]:
+    period = 1.0 / rate
+    targets = {name: 0.0 for name in rig.joint_names}
+    durations, late = [], 0
+    failures = 0
+    with bus:
+        start = time.monotonic()
+        k = 0
+        while time.monotonic() - start < seconds:
+            began = time.monotonic()
+            try:
+                bus.write_targets(targets)
+                bus.read_state()
+            except BusError:
+                failures += 1
+            durations.append(time.monotonic() - began)
+            k += 1
+            delay = start + k * period - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                late += 1
+        elapsed = time.monotonic() - start
+    ordered = sorted(durations)
+    return {
+        "cycles": k,
+        "seconds": elapsed,
+        "rate_hz": k / elapsed,
+        "cycle_mean_ms": 1000 * sum(durations) / len(durations),
+        "cycle_p99_ms": 1000 * ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))],
+        "late_cycles": late,
+        "retries": bus.stats.retries,
+        "failures": failures,  # cycles whose transfers failed after their retries
+    }
+
+
 COMMANDS = {
+    "bus-bench": cmd_bus_bench,
+    "emulate": cmd_emulate,
     "scan": cmd_scan,
     "check": cmd_check,
     "calibrate": cmd_calibrate,

@@ -103,11 +103,34 @@ class Packet:
     raw_length: int = 0
 
 
+#: longest packet accepted; a longer LEN is taken for noise
+MAX_LENGTH = 4096
+
+
 class PacketReader:
-    """Splits a byte stream into packets, skipping garbage between them."""
+    """Splits a byte stream into packets, skipping garbage between them.
+
+    A packet whose CRC fails is reported (``crc_ok`` False, so that its servo can
+    answer with a CRC Error) and the reader resynchronises one byte after its
+    header, so a valid packet hidden behind a corrupted LEN is still found. A
+    partial packet that never completes (a corrupted LEN that claims more bytes
+    than come) is dropped by ``resync()``, which a server calls when the line has
+    been idle: the inter-packet timeout of a real servo.
+    """
 
     def __init__(self) -> None:
         self.buffer = bytearray()
+
+    @property
+    def pending(self) -> bool:
+        """Whether a partial packet waits for more bytes."""
+        return self.buffer.startswith(HEADER)
+
+    def resync(self) -> list[Packet]:
+        """Give up on a partial packet: skip its header and look for the next one."""
+        if self.pending:
+            del self.buffer[:1]
+        return self.feed(b"")
 
     def feed(self, data: bytes) -> list[Packet]:
         self.buffer += data
@@ -130,15 +153,17 @@ class PacketReader:
             if len(self.buffer) < 7:
                 return None
             length = self.buffer[5] | (self.buffer[6] << 8)
-            if length < 3:  # too short to hold INST and CRC: not a packet start
+            if length < 3 or length > MAX_LENGTH:  # cannot be a packet: noise
                 del self.buffer[:1]
                 continue
             total = 7 + length
             if len(self.buffer) < total:
                 return None
             raw = bytes(self.buffer[:total])
-            del self.buffer[:total]
             crc = raw[-2] | (raw[-1] << 8)
+            if crc16(raw[:-2]) != crc:
+                del self.buffer[:1]  # resynchronise inside the bad packet
+                return Packet(raw[4], raw[7], b"", False, total)
+            del self.buffer[:total]
             body = unstuff(raw[7:-2])
-            ok = crc16(raw[:-2]) == crc
-            return Packet(raw[4], body[0], body[1:], ok, total)
+            return Packet(raw[4], body[0], body[1:], True, total)

@@ -387,6 +387,11 @@ class RegisterBus:
             return self._retry(what, lambda: self._raw_sync_read(address, size, ids))
         except BusError as exc:
             silent = self.missing()
+            if silent and len(silent) == len(self.rig.joints):
+                raise BusError(
+                    f"{what}: no servo answers at all; check the USB cable and the U2D2, that "
+                    "the servos are powered, and the baud rate (`sim2real hw scan --all-bauds`)"
+                ) from exc
             if silent:
                 names = ", ".join(describe(j, j.servo_id) for j in silent)
                 raise BusError(

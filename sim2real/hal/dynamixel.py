@@ -10,12 +10,20 @@ hardware errors are read from address 70 by ``read_health`` at a lower rate.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from sim2real.errors import BusError
 from sim2real.hal.bus import RegisterBus, TransferError
+
+try:  # a vanished tty raises termios.error from pyserial, which is no OSError
+    import termios
+
+    SERIAL_ERRORS: tuple[type[BaseException], ...] = (OSError, termios.error)
+except ImportError:  # pragma: no cover - Windows
+    SERIAL_ERRORS = (OSError,)
 
 
 def _sdk() -> Any:
@@ -50,6 +58,16 @@ class DynamixelBus(RegisterBus):
         self._sdk = sdk
         self._sync_reads: dict[tuple[int, int, tuple[int, ...]], Any] = {}
 
+    def _call(self, servo_id: int | None, what: str, fn: Any, *args: Any) -> Any:
+        """Run an SDK call; a serial-port exception (device gone) becomes a TransferError."""
+        try:
+            return fn(*args)
+        except SERIAL_ERRORS as exc:  # pyserial's SerialException is an OSError
+            self.port.is_using = False
+            raise TransferError(
+                f"{what}: serial port error ({exc}); is it still plugged in?", servo_id
+            ) from exc
+
     def _result(self, result: int, servo_id: int | None, what: str) -> None:
         if result != self._sdk.COMM_SUCCESS:
             raise TransferError(f"{what}: {self.ph.getTxRxResult(result)}", servo_id)
@@ -78,28 +96,45 @@ class DynamixelBus(RegisterBus):
         self.port.closePort()
 
     def _raw_clear(self) -> None:
-        self.port.clearPort()
+        with contextlib.suppress(*SERIAL_ERRORS):
+            self.port.clearPort()
 
     def _raw_ping(self, servo_id: int) -> tuple[int, int] | None:
-        model, result, _ = self.ph.ping(self.port, servo_id)
-        if result != self._sdk.COMM_SUCCESS:
+        try:
+            model, result, _ = self._call(servo_id, "ping", self.ph.ping, self.port, servo_id)
+            if result != self._sdk.COMM_SUCCESS:
+                return None
+            firmware, result, _ = self._call(
+                servo_id, "read firmware", self.ph.read1ByteTxRx, self.port, servo_id, 6
+            )
+        except TransferError:
             return None
-        firmware, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, 6)
         return model, firmware if result == self._sdk.COMM_SUCCESS else 0
 
     def _raw_broadcast_ping(self) -> dict[int, tuple[int, int]]:
-        found, result = self.ph.broadcastPing(self.port)
+        found, result = self._call(None, "broadcast ping", self.ph.broadcastPing, self.port)
         if result != self._sdk.COMM_SUCCESS and not found:
             return {}
         return {int(i): (int(v[0]), int(v[1])) for i, v in found.items()}
 
     def _raw_read(self, servo_id: int, address: int, size: int) -> tuple[bytes, int]:
-        data, result, error = self.ph.readTxRx(self.port, servo_id, address, size)
+        data, result, error = self._call(
+            servo_id, "read", self.ph.readTxRx, self.port, servo_id, address, size
+        )
         self._result(result, servo_id, f"read {size} bytes at {address}")
         return bytes(data), int(error)
 
     def _raw_write(self, servo_id: int, address: int, data: bytes) -> int:
-        result, error = self.ph.writeTxRx(self.port, servo_id, address, len(data), list(data))
+        result, error = self._call(
+            servo_id,
+            "write",
+            self.ph.writeTxRx,
+            self.port,
+            servo_id,
+            address,
+            len(data),
+            list(data),
+        )
         self._result(result, servo_id, f"write {len(data)} bytes at {address}")
         return int(error)
 
@@ -107,7 +142,7 @@ class DynamixelBus(RegisterBus):
         group = self._sdk.GroupSyncWrite(self.port, self.ph, address, size)
         for servo_id, payload in data.items():
             group.addParam(servo_id, list(payload))
-        self._result(group.txPacket(), None, "sync write")
+        self._result(self._call(None, "sync write", group.txPacket), None, "sync write")
 
     def _raw_sync_read(self, address: int, size: int, ids: list[int]) -> dict[int, bytes]:
         key = (address, size, tuple(ids))
@@ -117,10 +152,10 @@ class DynamixelBus(RegisterBus):
             for servo_id in ids:
                 group.addParam(servo_id)
             self._sync_reads[key] = group
-        self._result(group.txRxPacket(), None, "sync read")
+        self._result(self._call(None, "sync read", group.txRxPacket), None, "sync read")
         return {servo_id: bytes(group.data_dict[servo_id]) for servo_id in ids}
 
     def _raw_reboot(self, servo_id: int) -> int:
-        result, error = self.ph.reboot(self.port, servo_id)
+        result, error = self._call(servo_id, "reboot", self.ph.reboot, self.port, servo_id)
         self._result(result, servo_id, "reboot")
         return int(error)

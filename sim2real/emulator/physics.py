@@ -1,0 +1,123 @@
+"""Servos moved by MuJoCo: the virtual chain drives a simulated rig in real time.
+
+Each servo's Goal Position, gains and torque state become its joint's position
+actuator (target, kp, kv; torque off = a limp joint), through the rig file's
+mapping, directions and zero offsets. The rig is stepped at the model's physics
+step to keep up with the bus clock, and each servo's Present Position, Velocity
+and Load come back from the joint. The root body's displacement along its start
+heading is the dry-run's distance.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from sim2real.emulator.chain import VirtualChain
+from sim2real.hal.rig import RigConfig
+from sim2real.sim.character import load_character
+from sim2real.tasks.base import heading
+
+#: at most this much simulated time per advance [s]; a paused host makes physics lag
+MAX_CATCH_UP_S = 0.1
+
+
+class RigPhysics:
+    """A MuJoCo simulation of ``rig.character`` whose actuators obey the chain's servos."""
+
+    def __init__(
+        self, rig: RigConfig, chain: VirtualChain, terrain: str = "flat", seed: int = 0
+    ) -> None:
+        character = load_character(rig.character, terrain, seed)
+        self.scene = character.scene
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.scene.home_key_id)
+        mujoco.mj_forward(self.model, self.data)
+        self.chain = chain
+        index = {name: i for i, name in enumerate(self.scene.joint_names)}
+        self.joints = []  # (device, actuator index, qpos adr, dof adr, calibration)
+        for joint in rig.joints:
+            act = index[joint.name]
+            jid = self.model.actuator_trnid[act, 0]
+            self.joints.append(
+                (
+                    chain[joint.servo_id],
+                    act,
+                    int(self.model.jnt_qposadr[jid]),
+                    int(self.model.jnt_dofadr[jid]),
+                    joint.calibration,
+                )
+            )
+        for device, _, _, _, _ in self.joints:
+            device.externally_driven = True
+        self.sim_time = 0.0
+        self.lag_s = 0.0
+        root = self.scene.root_qpos_adr
+        self._root = root
+        self.start_pos = self.data.qpos[root : root + 3].copy()
+        self.start_heading = heading(self.data.qpos[root + 3 : root + 7].copy())
+        self._forcerange = self.model.actuator_forcerange[:, 1].copy()
+        self._measure(0.0)
+        for device, *_ in self.joints:
+            device.regs["goal_position"] = device.regs["present_position"]
+            device._sync_presents()
+
+    def _apply_servos(self) -> None:
+        m, d = self.model, self.data
+        for device, act, _, _, cal in self.joints:
+            goal = device.goal_rad()
+            if goal is None:
+                kp = kv = 0.0
+                target = d.ctrl[act]
+            else:
+                kp, kv = device.kp, device.kv
+                ticks = goal / cal.rad_per_tick
+                target = cal.direction * (ticks - cal.zero_ticks) * cal.rad_per_tick
+            m.actuator_gainprm[act, 0] = kp
+            m.actuator_biasprm[act, 1] = -kp
+            m.actuator_biasprm[act, 2] = -kv
+            d.ctrl[act] = target
+
+    def _measure(self, dt: float) -> None:
+        d = self.data
+        for device, act, qadr, dadr, cal in self.joints:
+            q, qd, force = d.qpos[qadr], d.qvel[dadr], d.actuator_force[act]
+            shaft = (cal.zero_ticks + cal.direction * q / cal.rad_per_tick) * cal.rad_per_tick
+            saturated = abs(force) >= self._forcerange[act] - 1e-6
+            device.set_measured(shaft, cal.direction * qd, cal.direction * force, saturated, dt)
+
+    def advance(self, now: float, dt: float) -> None:
+        """Step the rig up to bus time ``now`` [s], then update every servo."""
+        step = self.model.opt.timestep
+        target = now - self.lag_s
+        budget = self.sim_time + MAX_CATCH_UP_S
+        while self.sim_time + step <= target:
+            if self.sim_time + step > budget:
+                self.lag_s = now - self.sim_time  # fell behind: do not try to catch up
+                break
+            self._apply_servos()
+            mujoco.mj_step(self.model, self.data)
+            self.sim_time += step
+        self._measure(dt)
+        for device, *_ in self.joints:
+            device.advance(now, dt)
+
+    def displacement(self) -> tuple[float, float]:
+        """(forward, lateral) displacement of the root body since the start [m]."""
+        delta = self.data.qpos[self._root : self._root + 2] - self.start_pos[:2]
+        h = self.start_heading
+        return float(delta @ h), float(abs(delta[0] * h[1] - delta[1] * h[0]))
+
+    def summary(self) -> dict[str, Any]:
+        forward, lateral = self.displacement()
+        up = 1.0 - 2.0 * float(np.sum(self.data.qpos[self._root + 4 : self._root + 6] ** 2))
+        return {
+            "distance_m": forward,
+            "lateral_m": lateral,
+            "sim_seconds": self.sim_time,
+            "physics_lag_s": self.lag_s,
+            "upright": up > 0.0,
+        }

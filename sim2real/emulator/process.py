@@ -1,0 +1,80 @@
+"""The emulator in its own process: ``sim2real hw emulate`` started and stopped from Python.
+
+A host that busy-polls the serial port (dynamixel_sdk does) and an emulator in
+the same process share one GIL; in separate processes they run on separate
+cores, as a real bus and its servos do. Usage::
+
+    with EmulatorProcess(rig_path, physics=True) as emu:
+        bus = DynamixelBus(rig=rig, port_name=emu.path)
+        ...
+    emu.summary  # the emulator's final report (distance_m with physics)
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+from sim2real.errors import BusError
+
+
+class EmulatorProcess:
+    """Runs ``sim2real hw emulate`` with ``extra`` flags; ``path`` is its device."""
+
+    def __init__(
+        self,
+        rig_path: Path,
+        physics: bool = False,
+        wire_timing: bool = False,
+        extra: list[str] | None = None,
+    ) -> None:
+        self.command = [sys.executable, "-m", "sim2real", "hw", "emulate", "--rig", str(rig_path)]
+        if physics:
+            self.command.append("--physics")
+        if wire_timing:
+            self.command.append("--wire-timing")
+        self.command += extra or []
+        self.process: subprocess.Popen[str] | None = None
+        self.path = ""
+        self.summary: dict[str, Any] = {}
+
+    def start(self) -> EmulatorProcess:
+        self.process = subprocess.Popen(
+            self.command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        assert self.process.stdout is not None
+        line = self.process.stdout.readline().strip()
+        if not line.startswith("/dev/"):
+            self.process.kill()
+            _, err = self.process.communicate(timeout=10)
+            raise BusError(f"the emulator did not start: {line} {err.strip()}")
+        self.path = line
+        return self
+
+    def stop(self) -> dict[str, Any]:
+        """Stop it (SIGTERM) and return its final summary."""
+        if self.process is None:
+            return self.summary
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+        try:
+            out, _ = self.process.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            out, _ = self.process.communicate()
+        for line in reversed(out.strip().splitlines()):
+            if line.startswith("{"):
+                self.summary = json.loads(line)
+                break
+        self.process = None
+        return self.summary
+
+    def __enter__(self) -> EmulatorProcess:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

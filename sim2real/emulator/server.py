@@ -1,0 +1,250 @@
+"""The virtual chain on a pseudo-terminal, in real time.
+
+``Emulator`` opens a pty, builds one ``ServoDevice`` per joint of a rig (ids and
+models from the rig file), and serves the instruction packets a host writes to
+the pty's device path, with the unmodified dynamixel_sdk and pyserial on the
+other side. One loop does everything, so no locks are needed: read what arrived,
+advance the servos (or the MuJoCo rig) to the present time, answer, sleep until
+the next byte or millisecond.
+
+Options: ``wire_timing`` delays every reply by its bytes' time at the rig's baud
+(10 bits per byte) plus the servo's Return Delay Time, replies of one read going
+out one after another; ``physics`` moves the servos by a MuJoCo simulation of the
+rig (see physics.py). Faults (``Faults``): drop the replies of one id, corrupt
+CRCs with a probability, overload one id at time t, unplug (close the pty) at
+time t. Use it as a context manager (``with Emulator(rig) as emu: emu.path``),
+in a thread (``start()``) or in the foreground (``serve_forever()``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import random
+import select
+import threading
+import time
+import tty
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+from sim2real.emulator import protocol as p
+from sim2real.emulator.chain import Reply, VirtualChain
+from sim2real.hal.rig import RigConfig
+from sim2real.servos.device import OVERLOAD_BIT, ServoDevice
+
+#: a partial packet is dropped after the line has been idle this long [s]
+IDLE_RESYNC_S = 0.01
+
+
+@dataclass
+class Faults:
+    """Faults to inject.
+
+    Attributes:
+        drop_ids: ids whose replies are never sent.
+        corrupt_probability: chance that a reply's CRC is corrupted.
+        overload_at: id -> bus time [s] at which that servo overloads.
+        unplug_at: bus time [s] at which the pty closes, or None.
+        seed: seed of the corruption draws.
+    """
+
+    drop_ids: set[int] = field(default_factory=set)
+    corrupt_probability: float = 0.0
+    overload_at: dict[int, float] = field(default_factory=dict)
+    unplug_at: float | None = None
+    seed: int = 0
+
+
+class Emulator:
+    """A Protocol 2.0 servo chain on a pty (see the module docstring).
+
+    Args:
+        rig: ids, models, calibration (for physics) and the baud (for wire timing).
+        physics: move the servos by MuJoCo (needs the rig's character model).
+        wire_timing: delay replies as a real bus would.
+        faults: faults to inject.
+        device_params: extra ``ServoDevice`` keyword arguments (e.g. motor params).
+    """
+
+    def __init__(
+        self,
+        rig: RigConfig,
+        physics: bool = False,
+        wire_timing: bool = False,
+        faults: Faults | None = None,
+        terrain: str = "flat",
+    ) -> None:
+        self.rig = rig
+        self.faults = faults or Faults()
+        self.wire_timing = wire_timing
+        self._rng = random.Random(self.faults.seed)
+        devices = []
+        for joint in rig.joints:
+            devices.append(
+                ServoDevice(
+                    joint.servo_id,
+                    joint.model,
+                    rig.supply_voltage_v,
+                    ticks=joint.calibration.zero_ticks,
+                )
+            )
+        self.chain = VirtualChain(devices)
+        self.physics: Any = None
+        if physics:
+            from sim2real.emulator.physics import RigPhysics
+
+            self.physics = RigPhysics(rig, self.chain, terrain=terrain)
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self.slave)
+        self.reader = p.PacketReader()
+        self._outbox: deque[tuple[float, bytes]] = deque()
+        self._start = time.monotonic()
+        self._last_advance = 0.0
+        self._last_rx = 0.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.unplugged = False
+        self.error: BaseException | None = None
+        self.stats = {"packets": 0, "replies_sent": 0, "dropped": 0, "corrupted": 0}
+
+    # --- lifetime ---------------------------------------------------------------------
+
+    def now(self) -> float:
+        """Bus time [s] since the emulator started."""
+        return time.monotonic() - self._start
+
+    def start(self) -> Emulator:
+        self._thread = threading.Thread(target=self._serve_guarded, name="emulator", daemon=True)
+        self._thread.start()
+        return self
+
+    def request_stop(self) -> None:
+        """Ask the loop to end (safe from a signal handler or another thread)."""
+        self._stop.set()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+            self._thread = None
+        self.close()
+
+    def __enter__(self) -> Emulator:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def close(self) -> None:
+        """Close the pty (the host's port stops working, as if unplugged)."""
+        for fd in (self.master, self.slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        self.master = self.slave = -1
+
+    def _serve_guarded(self) -> None:
+        try:
+            self.serve_forever()
+        except BaseException as exc:  # reported by the owner, not lost in a thread
+            self.error = exc
+
+    # --- the loop ---------------------------------------------------------------------
+
+    def serve_forever(self) -> None:
+        """Serve until ``stop()`` or an unplug."""
+        while not self._stop.is_set():
+            now = self.now()
+            if self.faults.unplug_at is not None and now >= self.faults.unplug_at:
+                self.unplugged = True
+                self.close()
+                return
+            self._inject(now)
+            timeout = 0.001
+            if self._outbox:
+                timeout = max(0.0, min(timeout, self._outbox[0][0] - now))
+            readable, _, _ = select.select([self.master], [], [], timeout)
+            now = self.now()
+            self._advance(now)
+            if readable:
+                try:
+                    data = os.read(self.master, 65536)
+                except (BlockingIOError, InterruptedError):
+                    data = b""
+                except OSError:  # the host closed the port: keep serving, it may reopen
+                    data = b""
+                if data:
+                    self._last_rx = now
+                for packet in self.reader.feed(data):
+                    self._answer(packet, now)
+            elif self.reader.pending and now - self._last_rx > IDLE_RESYNC_S:
+                for packet in self.reader.resync():  # a half packet that never completed
+                    self._answer(packet, now)
+            self._flush(self.now())
+
+    def _inject(self, now: float) -> None:
+        for servo_id, at in list(self.faults.overload_at.items()):
+            if now >= at and servo_id in self.chain.devices:
+                self.chain[servo_id].trip(OVERLOAD_BIT)
+                del self.faults.overload_at[servo_id]
+
+    def _advance(self, now: float) -> None:
+        dt = now - self._last_advance
+        if dt <= 0:
+            return
+        if self.physics is not None:
+            self.physics.advance(now, dt)
+        else:
+            for device in self.chain.devices.values():
+                device.advance(now, dt)
+        self._last_advance = now
+
+    def _answer(self, packet: p.Packet, now: float) -> None:
+        self.stats["packets"] += 1
+        replies = self.chain.handle(packet, now)
+        send_at = now
+        if self.wire_timing:
+            send_at += packet.raw_length * 10.0 / self.rig.baud
+        for reply in replies:
+            data = self._mangle(reply)
+            if data is None:
+                continue
+            if self.wire_timing:
+                send_at = max(send_at, self._outbox[-1][0] if self._outbox else now)
+                if reply.servo_id is not None:
+                    send_at += self.chain[reply.servo_id].regs["return_delay_time"] * 2e-6
+                send_at += len(data) * 10.0 / self.rig.baud
+            self._outbox.append((send_at, data))
+
+    def _mangle(self, reply: Reply) -> bytes | None:
+        if reply.servo_id in self.faults.drop_ids:
+            self.stats["dropped"] += 1
+            return None
+        data = reply.data
+        if self.faults.corrupt_probability and self._rng.random() < self.faults.corrupt_probability:
+            self.stats["corrupted"] += 1
+            data = data[:-1] + bytes([data[-1] ^ 0x5A])
+        return data
+
+    def _flush(self, now: float) -> None:
+        while self._outbox and self._outbox[0][0] <= now:
+            _, data = self._outbox.popleft()
+            try:
+                os.write(self.master, data)
+                self.stats["replies_sent"] += 1
+            except OSError:
+                pass
+
+    # --- what an observer wants to know -----------------------------------------------
+
+    def device(self, servo_id: int) -> ServoDevice:
+        return self.chain[servo_id]
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"path": self.path, "seconds": round(self.now(), 3), **self.stats}
+        if self.physics is not None:
+            out.update(self.physics.summary())
+        return out

@@ -1,0 +1,81 @@
+"""Protocol 2.0 framing: CRC, stuffing, and a parser that survives any byte stream."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sim2real.emulator import protocol as p
+
+
+def test_crc_check_value_and_emanual_example() -> None:
+    assert p.crc16(b"123456789") == 0xFEE8
+    assert p.instruction(1, p.PING).hex(" ") == "ff ff fd 00 01 03 00 01 19 4e"
+
+
+def test_stuffing_round_trip_and_length() -> None:
+    body = bytes([p.WRITE, 116, 0, 0xFF, 0xFF, 0xFD, 0x00])
+    packet = p.instruction(3, p.WRITE, body[1:])
+    assert b"\xff\xff\xfd\xfd" in packet[7:]
+    assert packet[5] | (packet[6] << 8) == len(body) + 1 + 2  # LEN counts the stuffed FD
+    (parsed,) = p.PacketReader().feed(packet)
+    assert parsed.crc_ok and parsed.params == body[1:]
+
+
+@given(st.binary(max_size=300))
+def test_stuff_unstuff_round_trip(body: bytes) -> None:
+    assert p.unstuff(p.stuff(body)) == body
+
+
+@given(st.integers(0, 252), st.integers(0, 255), st.binary(max_size=64))
+def test_built_packets_parse_back(servo_id: int, inst: int, params: bytes) -> None:
+    packet = p.instruction(servo_id, inst, params)
+    (parsed,) = p.PacketReader().feed(packet)
+    assert (parsed.servo_id, parsed.inst, parsed.params, parsed.crc_ok) == (
+        servo_id,
+        inst,
+        params,
+        True,
+    )
+
+
+@settings(max_examples=300)
+@given(st.binary(max_size=400), st.integers(0, 252), st.binary(max_size=16))
+def test_garbage_never_crashes_and_the_next_valid_packet_is_found(
+    garbage: bytes, servo_id: int, params: bytes
+) -> None:
+    reader = p.PacketReader()
+    reader.feed(garbage)  # whatever it makes of noise, it must not raise or hang
+    reader.resync()  # the line went idle: a real servo drops a half-received packet
+    found = reader.feed(p.instruction(servo_id, p.WRITE, params))
+    while reader.pending:  # noise may have left more half-packets; each idle gap drops one
+        found += reader.resync()
+    assert any(x.crc_ok and x.servo_id == servo_id and x.params == params for x in found)
+
+
+@settings(max_examples=300)
+@given(st.binary(min_size=1, max_size=40), st.integers(0, 1000), st.integers(1, 255))
+def test_a_mutated_packet_is_never_taken_for_valid(params: bytes, where: int, flip: int) -> None:
+    original = p.instruction(5, p.WRITE, params)
+    packet = bytearray(original)
+    packet[where % len(packet)] ^= flip
+    reader = p.PacketReader()
+    parsed = reader.feed(bytes(packet)) + reader.feed(p.instruction(6, p.PING))
+    while reader.pending:
+        parsed += reader.resync()
+    # a one-byte error never yields different valid data (the CRC catches it) ...
+    assert not any(x.crc_ok and x.servo_id == 5 and x.params != params for x in parsed)
+    # ... and the reader picks up again at the next valid packet
+    assert any(x.crc_ok and x.servo_id == 6 and x.inst == p.PING for x in parsed)
+
+
+@given(st.lists(st.binary(max_size=30), max_size=20))
+def test_split_delivery_gives_the_same_packets(chunks: list[bytes]) -> None:
+    stream = b"".join(p.instruction(i % 250, p.READ, c) for i, c in enumerate(chunks))
+    whole = p.PacketReader().feed(stream)
+    reader = p.PacketReader()
+    pieces = []
+    for k in range(0, len(stream), 7):
+        pieces += reader.feed(stream[k : k + 7])
+    assert [(x.servo_id, x.params) for x in pieces] == [(x.servo_id, x.params) for x in whole]
+    assert len(whole) == len(chunks)
