@@ -106,6 +106,22 @@ class TomlTable:
             )
         return float(value[0]), float(value[1])
 
+    def vector2(
+        self, key: str, default: tuple[float, float], positive: bool = False
+    ) -> tuple[float, float]:
+        """Two numbers, e.g. an [x, y] size or position."""
+        value = self._get(key, list(default))
+        ok = (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+            and (not positive or all(v > 0 for v in value))
+        )
+        if not ok:
+            kind = "two numbers > 0" if positive else "two numbers"
+            raise ConfigError(f"{self.where(key)}: expected [x, y], {kind}, got {value!r}")
+        return float(value[0]), float(value[1])
+
     def finish(self) -> None:
         """Refuse any key nobody asked for (usually a typo)."""
         if self.data:

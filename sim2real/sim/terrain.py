@@ -29,18 +29,21 @@ def _flat(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator) -> N
     del spec, params, rng
 
 
-def _uniform_xy(rng: np.random.Generator, area: tuple[float, float], n: int) -> np.ndarray:
+def _uniform_xy(
+    rng: np.random.Generator, area: tuple[float, float], n: int, center: tuple[float, float]
+) -> np.ndarray:
     half = np.array(area) / 2.0
-    return rng.uniform(-half, half, size=(n, 2))
+    return np.array(center) + rng.uniform(-half, half, size=(n, 2))
 
 
 def _rough(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator) -> None:
     """Spheres buried in the floor so that a cap of each sticks out (random bumps)."""
     count = params.integer("bumps", 400, low=0)
-    area = params.pair("area", (3.0, 3.0))
+    area = params.vector2("area", (3.0, 3.0), positive=True)
+    center = params.vector2("center", (0.0, 0.0))
     radius = params.pair("radius", (0.03, 0.08))
     height = params.pair("height", (0.005, 0.02))
-    xy = _uniform_xy(rng, area, count)
+    xy = _uniform_xy(rng, area, count, center)
     radii = rng.uniform(*radius, size=count)
     heights = np.minimum(rng.uniform(*height, size=count), radii)
     for i in range(count):
@@ -57,7 +60,8 @@ def _obstacles(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator)
     """Boxes and spheres lying on the floor, with a clear circle around the start."""
     boxes = params.integer("boxes", 25, low=0)
     spheres = params.integer("spheres", 15, low=0)
-    area = params.pair("area", (3.0, 3.0))
+    area = params.vector2("area", (3.0, 3.0), positive=True)
+    center = params.vector2("center", (0.0, 0.0))
     clear = params.number("clear_radius", 0.3, low=0.0)
     box_size = params.pair("box_size", (0.02, 0.06))
     box_height = params.pair("box_height", (0.01, 0.03))
@@ -66,7 +70,7 @@ def _obstacles(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator)
 
     def place() -> np.ndarray:
         for _ in range(1000):
-            xy = _uniform_xy(rng, area, 1)[0]
+            xy = _uniform_xy(rng, area, 1, center)[0]
             if np.hypot(*xy) >= clear:
                 return xy
         raise ConfigError("obstacles: clear_radius leaves no room in area; shrink clear_radius")

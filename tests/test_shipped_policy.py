@@ -1,0 +1,40 @@
+"""The shipped spider policy: made by the default schedule, and it walks."""
+
+from __future__ import annotations
+
+import shlex
+
+from sim2real.anneal import Schedule
+from sim2real.characters import character_dir
+from sim2real.policy.policy_file import load_policy
+from sim2real.sim.evaluate import evaluate_policy
+
+SHIPPED = character_dir("spider") / "policy.json"
+
+
+def test_shipped_policy_records_the_default_schedule_and_its_command(spider) -> None:
+    policy = load_policy(SHIPPED)
+    provenance = policy.provenance
+    argv = shlex.split(provenance["command"])
+    assert argv[:3] == ["sim2real", "anneal", "spider"]
+    assert "--seed" in argv and int(argv[argv.index("--seed") + 1]) == provenance["seed"]
+    # nothing but the seed and the output folder: the task's default schedule and episode
+    assert {a for a in argv[3:] if a.startswith("--")} == {"--seed", "--out"}
+    cfg = spider.config.anneal
+    assert provenance["schedule"] == {
+        "t_initial": cfg.t_initial,
+        "t_final": cfg.t_final,
+        "rate": cfg.rate,
+        "moves_per_iteration": cfg.moves_per_iteration,
+        "fitness_scale": cfg.fitness_scale,
+    }
+    assert provenance["iterations"] == provenance["iterations_done"] == Schedule().n_iterations
+    assert provenance["episode_seconds"] == spider.config.episode_seconds
+    assert policy.model_sha256 == spider.model_sha256
+
+
+def test_shipped_policy_walks_on_flat_and_rough_ground() -> None:
+    flat = evaluate_policy(SHIPPED, "flat", trials=5, seed=1000).summary()
+    assert flat["distance_mean_m"] >= 1.5 and flat["falls"] == 0
+    rough = evaluate_policy(SHIPPED, "rough", trials=3, seed=2000).summary()
+    assert rough["distance_min_m"] >= 0.5 and rough["falls"] == 0
