@@ -195,8 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("characters", help="list the bundled characters and terrains")
 
+    from sim2real.cli_deploy import add_deploy_parsers
     from sim2real.cli_hw import add_hw_parser
 
+    add_deploy_parsers(sub)
     add_hw_parser(sub)
     return parser
 
@@ -347,6 +349,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _plot(args)
         if args.command == "characters":
             return _characters()
+        if args.command == "export":
+            from sim2real.cli_deploy import run_export
+
+            return run_export(args)
+        if args.command == "deploy":
+            from sim2real.cli_deploy import run_deploy
+
+            return run_deploy(args)
         if args.command == "hw":
             from sim2real.cli_hw import run_hw
 

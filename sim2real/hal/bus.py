@@ -436,6 +436,34 @@ class RegisterBus:
             for j in self.rig.joints
         ]
 
+    def read_errors(self) -> dict[str, int]:
+        """Hardware Error Status of every joint's servo, one 1-byte sync read.
+
+        The SDK's sync read drops each reply's error byte (and its Alert bit), so a
+        loop that must stop within one cycle of a shutdown reads address 70 itself.
+        """
+        raw = self._sync_read(HARDWARE_ERROR_ADDRESS, 1, "hardware error sync read")
+        return {j.name: raw[j.servo_id][0] for j in self.rig.joints}
+
+    def fault_from_errors(self, errors: Mapping[str, int]) -> ServoFault | None:
+        """A ServoFault for the first joint with a hardware error, or None."""
+        for name, bits in errors.items():
+            if bits:
+                return self._fault(self.rig.joint(name).servo_id, bits)
+        return None
+
+    def torque_states(self) -> dict[str, bool | None]:
+        """Torque Enable read back from each servo; None where the servo did not answer."""
+        states: dict[str, bool | None] = {}
+        for joint in self.rig.joints:
+            register = joint.model.table["torque_enable"]
+            try:
+                data, _ = self._raw_read(joint.servo_id, register.address, register.size)
+                states[joint.name] = bool(data[0])
+            except TransferError:
+                states[joint.name] = None
+        return states
+
     def raise_on_fault(self, health: list[ServoHealth]) -> None:
         """Raise a ServoFault for the first servo in ``health`` with a hardware error."""
         for item in health:

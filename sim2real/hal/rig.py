@@ -98,6 +98,21 @@ class HealthLimits:
 
 
 @dataclass(frozen=True)
+class SafetySettings:
+    """The deploy loop's envelope (the rig's limits come from its joints).
+
+    Attributes:
+        max_speed_rad_s: no target moves faster than this [rad/s] (the step cap).
+        ramp_speed_rad_s: joint speed of the ramps to the start and rest poses [rad/s].
+        health_period_s: how often temperature and voltage are read [s].
+    """
+
+    max_speed_rad_s: float = 5.0
+    ramp_speed_rad_s: float = 0.5
+    health_period_s: float = 1.0
+
+
+@dataclass(frozen=True)
 class RigConfig:
     """A validated rig file."""
 
@@ -114,6 +129,7 @@ class RigConfig:
     gains: Gains
     health: HealthLimits
     joints: tuple[RigJoint, ...]
+    safety: SafetySettings = SafetySettings()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -211,6 +227,14 @@ def load_rig(path: Path) -> RigConfig:
     )
     h.finish()
 
+    sf = root.table("safety", required=False)
+    safety = SafetySettings(
+        max_speed_rad_s=sf.number("max_speed_rad_s", 5.0, positive=True),
+        ramp_speed_rad_s=sf.number("ramp_speed_rad_s", 0.5, positive=True),
+        health_period_s=sf.number("health_period_s", 1.0, positive=True),
+    )
+    sf.finish()
+
     joints = _load_joints(path, root, default_model)
     root.finish()
     _check_joint_set(path, character, joints)
@@ -228,6 +252,7 @@ def load_rig(path: Path) -> RigConfig:
         gains=gains,
         health=health,
         joints=joints,
+        safety=safety,
     )
 
 
@@ -341,6 +366,11 @@ def rig_to_toml(rig: RigConfig) -> str:
         f"max_temperature_c = {h.max_temperature_c}",
         f"min_voltage_v = {h.min_voltage_v}",
         f"max_voltage_v = {h.max_voltage_v}",
+        "",
+        "[safety]",
+        f"max_speed_rad_s = {rig.safety.max_speed_rad_s}",
+        f"ramp_speed_rad_s = {rig.safety.ramp_speed_rad_s}",
+        f"health_period_s = {rig.safety.health_period_s}",
     ]
     for joint in rig.joints:
         lines += ["", "[[joint]]", f'name = "{joint.name}"', f"id = {joint.servo_id}"]

@@ -1,0 +1,145 @@
+"""``sim2real export`` and ``sim2real deploy``: from a policy file to servos.
+
+``deploy`` imports only the deploy runtime (numpy, onnxruntime, dynamixel_sdk,
+pyserial); with ``--emulator`` the virtual chain (and, with ``--physics``, MuJoCo)
+runs in a child process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sim2real.errors import ConfigError
+
+
+def add_deploy_parsers(sub: argparse._SubParsersAction) -> None:
+    export = sub.add_parser(
+        "export",
+        help="policy.json -> policy.onnx (checked against the numpy controller)",
+        description="Export a policy file as an ONNX graph with its metadata. onnxruntime is "
+        "checked against the numpy controller over 20 s of control steps; the file is written "
+        "only if they agree to 1e-5 rad.",
+    )
+    export.add_argument("policy", type=Path, help="a policy.json")
+    export.add_argument("-o", "--out", type=Path, required=True, help="the .onnx file to write")
+    export.add_argument("--force", action="store_true", help="overwrite --out")
+
+    deploy = sub.add_parser(
+        "deploy",
+        help="run an ONNX policy on the servos (or the virtual chain, or mock servos)",
+        description="Check the rig, configure it, ramp to the policy's start pose, run the "
+        "policy at its control rate with clamps, a step cap and NaN handling, then ramp to "
+        "rest and turn torque off (read back). Ctrl-C or SIGTERM ends the run the same way; a "
+        "servo fault, a burst of timeouts or an unplug stops it at once (exit status 1).",
+    )
+    deploy.add_argument("--policy", type=Path, required=True, help="a policy .onnx")
+    deploy.add_argument(
+        "--rig",
+        type=Path,
+        default=None,
+        help="rig file (default: the bundled hardware/spider_rig.toml)",
+    )
+    target = deploy.add_mutually_exclusive_group(required=True)
+    target.add_argument("--port", help="serial device of the U2D2 (e.g. /dev/ttyUSB0)")
+    target.add_argument(
+        "--emulator",
+        action="store_true",
+        help="dry-run: start a virtual servo chain on a pty and use it",
+    )
+    target.add_argument("--mock", action="store_true", help="in-process mock servos")
+    deploy.add_argument(
+        "--physics",
+        action="store_true",
+        help="with --emulator: the servos move a MuJoCo simulation of the rig",
+    )
+    deploy.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        help="run the policy this long (default: until Ctrl-C)",
+    )
+    deploy.add_argument("--log", type=Path, default=None, help="telemetry CSV, one row a cycle")
+    deploy.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from sim2real.policy.onnx_export import export_policy
+    from sim2real.policy.policy_file import load_policy
+    from sim2real.sim.character import load_character, policy_params
+
+    policy = load_policy(args.policy)
+    policy_params(load_character(policy.character), policy, args.policy)  # the right model?
+    out, error = export_policy(args.policy, args.out, force=args.force)
+    print(
+        f"wrote {out} ({policy.controller_type}, {len(policy.joint_names)} joints, "
+        f"{1 / policy.control_dt:g} Hz); onnxruntime vs numpy max error {error:.2g} rad"
+    )
+    return 0
+
+
+def run_deploy(args: argparse.Namespace) -> int:
+    from sim2real.deploy.loop import DeployLoop
+    from sim2real.deploy.telemetry import TelemetryWriter
+    from sim2real.hal.rig import default_rig_path, load_rig
+    from sim2real.policy.onnx_policy import OnnxPolicy
+
+    if args.physics and not args.emulator:
+        raise ConfigError("--physics needs --emulator")
+    if args.seconds is not None and not args.seconds > 0:
+        raise ConfigError(f"--seconds {args.seconds}: must be > 0")
+    rig = load_rig(args.rig or default_rig_path())
+    policy = OnnxPolicy(args.policy)
+    telemetry = TelemetryWriter(args.log, policy.joint_names)
+    emulator = None
+    if args.emulator:
+        from sim2real.emulator.process import EmulatorProcess
+
+        emulator = EmulatorProcess(rig.path, physics=args.physics).start()
+    try:
+        if args.mock:
+            from sim2real.hal.mock import MockBus
+
+            bus = MockBus(rig=rig)
+        else:
+            from sim2real.hal.dynamixel import DynamixelBus
+
+            bus = DynamixelBus(rig=rig, port_name=emulator.path if emulator else args.port)
+        with bus:
+            loop = DeployLoop(bus, policy, rig, seconds=args.seconds, telemetry=telemetry)
+            report = loop.run()
+    finally:
+        if emulator is not None:
+            final = emulator.stop()
+            if args.physics:
+                report_extra = {k: final.get(k) for k in ("distance_m", "lateral_m", "upright")}
+            else:
+                report_extra = {}
+    if emulator is not None:
+        report.extra.update(report_extra)
+    summary = report.summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_summary(summary)
+    if report.faults:
+        for fault in report.faults:
+            print(f"sim2real deploy: stopped on a fault: {fault['message']}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_summary(s: dict) -> None:
+    print(
+        f"{s['cycles']} cycles, {s['overruns']} overruns, {s['skipped_cycles']} skipped; "
+        f"period mean {s['period_mean_ms'] or float('nan'):.2f} ms, p99 "
+        f"{s['period_p99_ms'] or float('nan'):.2f} ms; retries {s['retries']}"
+    )
+    print(
+        f"safety: {s['safety']}; stop: {s['stop_reason']}; torque off verified: "
+        f"{s['torque_off_verified']}"
+    )
+    if "distance_m" in s:
+        print(f"simulated rig walked {s['distance_m']:.3f} m")

@@ -1,0 +1,343 @@
+"""The deploy loop: check, configure, ramp up, run the policy at a fixed rate, stop safely.
+
+Phases of ``DeployLoop.run``:
+
+1. **check**: the policy's joints are the rig's; every servo answers, is the
+   rig's model and reports no hardware error;
+2. **configure**: return delay 0, position mode, limits, gains, bus watchdog armed;
+   torque on;
+3. **ramp up** from the present pose to the policy's start pose at the rig's
+   ramp speed;
+4. **loop** at the policy's control rate on a monotonic clock with deadline
+   scheduling (cycle k starts at start + k * control_dt; a late cycle is an
+   overrun, and cycles that cannot be made up are skipped, never bunched). Each
+   cycle: read state and hardware errors -> observation -> onnxruntime ->
+   SafetyFilter -> one sync write. Temperature and voltage are read every
+   ``health_period_s``;
+5. **stop**: at the end, on Ctrl-C or SIGTERM, ramp to the rest pose (all joints
+   at 0, the home stance), then torque off. On a servo fault, a failed transfer
+   (a burst of timeouts) or an unplug: stop at once, torque off on every servo
+   that still answers. Either way Torque Enable is read back from every servo.
+
+Time comes from ``clock``/``sleep``, injected in tests.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sim2real.deploy.safety import SafetyFilter, ramp
+from sim2real.deploy.telemetry import TelemetryWriter
+from sim2real.errors import BusError, PolicyMismatchError, SafetyLimitExceeded, ServoFault
+from sim2real.hal.bus import RegisterBus, ServoHealth, describe
+from sim2real.hal.rig import RigConfig
+from sim2real.policy.onnx_policy import OnnxPolicy
+
+
+@dataclass
+class DeployReport:
+    """What a deploy run reports (``--json`` prints ``summary()``)."""
+
+    cycles: int = 0
+    overruns: int = 0
+    skipped_cycles: int = 0
+    periods_s: list[float] = field(default_factory=list)
+    faults: list[dict[str, Any]] = field(default_factory=list)
+    torque_off_verified: bool = False
+    torque_states: dict[str, bool | None] = field(default_factory=dict)
+    stop_reason: str = ""
+    safety: dict[str, int] = field(default_factory=dict)
+    retries: int = 0
+    failed_transfers: int = 0
+    max_temperature_c: float = float("nan")
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.faults
+
+    def summary(self) -> dict[str, Any]:
+        periods = np.array(self.periods_s) * 1000.0
+        return {
+            "ok": self.ok,
+            "cycles": self.cycles,
+            "overruns": self.overruns,
+            "skipped_cycles": self.skipped_cycles,
+            "period_mean_ms": float(periods.mean()) if periods.size else None,
+            "period_p99_ms": float(np.percentile(periods, 99)) if periods.size else None,
+            "period_max_ms": float(periods.max()) if periods.size else None,
+            "faults": self.faults,
+            "torque_off_verified": self.torque_off_verified,
+            "stop_reason": self.stop_reason,
+            "safety": self.safety,
+            "retries": self.retries,
+            "failed_transfers": self.failed_transfers,
+            **self.extra,
+        }
+
+
+class DeployLoop:
+    """One deploy run of ``policy`` on ``bus`` (see the module docstring).
+
+    Args:
+        seconds: how long the policy runs (None: until Ctrl-C / SIGTERM).
+        telemetry: where cycle rows go.
+        clock, sleep: monotonic seconds and a sleep; injected in tests.
+        check_health: run the pre-flight check (presence, model, errors).
+    """
+
+    def __init__(
+        self,
+        bus: RegisterBus,
+        policy: OnnxPolicy,
+        rig: RigConfig,
+        seconds: float | None = 10.0,
+        telemetry: TelemetryWriter | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        self.bus, self.policy, self.rig = bus, policy, rig
+        self.seconds = seconds
+        self.clock, self.sleep = clock, sleep
+        self.dt = policy.control_dt
+        self.names = list(policy.joint_names)
+        self.telemetry = telemetry or TelemetryWriter(None, self.names)
+        self.report = DeployReport()
+        self.stop_requested = False
+        self._health: list[ServoHealth] = []
+        self._last_health = -math.inf
+        self._last_began: float | None = None
+        self._check_joints()
+        self.lower = np.array([rig.joint(n).min_rad for n in self.names])
+        self.upper = np.array([rig.joint(n).max_rad for n in self.names])
+
+    # --- set-up -----------------------------------------------------------------------
+
+    def _check_joints(self) -> None:
+        if self.policy.character != self.rig.character:
+            raise PolicyMismatchError(
+                f"{self.policy.path}: the policy is for {self.policy.character!r}, the rig "
+                f"{self.rig.path} drives {self.rig.character!r}"
+            )
+        policy_set, rig_set = set(self.names), set(self.rig.joint_names)
+        if policy_set != rig_set:
+            extra = ", ".join(sorted(policy_set - rig_set)) or "none"
+            missing = ", ".join(sorted(rig_set - policy_set)) or "none"
+            raise PolicyMismatchError(
+                f"{self.policy.path}: joint names do not match {self.rig.path} (in the policy "
+                f"only: {extra}; in the rig only: {missing})"
+            )
+        unsupported = [n for n in self.policy.observation_names if n not in self._observers()]
+        if unsupported:
+            raise PolicyMismatchError(
+                f"{self.policy.path}: the deploy loop cannot build observation(s) "
+                f"{', '.join(unsupported)}"
+            )
+
+    def _observers(self) -> dict[str, Callable[[Any], float]]:
+        """Observation entries the loop can build from a bus state, by name."""
+        out: dict[str, Callable[[Any], float]] = {}
+        for name in self.rig.joint_names:
+            out[f"qpos:{name}"] = lambda s, n=name: s.position[n]
+            out[f"qvel:{name}"] = lambda s, n=name: s.velocity[n]
+        return out
+
+    def preflight(self) -> None:
+        """Every servo present, the right model, no hardware error; else BusError/ServoFault."""
+        problems = []
+        for joint in self.rig.joints:
+            info = self.bus.ping(joint.name)
+            if info is None:
+                problems.append(f"{describe(joint, joint.servo_id)} does not answer")
+            elif info.model_number != joint.model.model_number:
+                problems.append(
+                    f"{describe(joint, joint.servo_id)} is a {info.model_name}, the rig expects "
+                    f"{joint.model.name}"
+                )
+        if problems:
+            raise BusError(
+                "pre-flight check failed: "
+                + "; ".join(problems)
+                + ". Run `sim2real hw check` for details."
+            )
+        fault = self.bus.fault_from_errors(self.bus.read_errors())
+        if fault is not None:
+            raise fault
+        self._read_health(force=True)
+
+    # --- the run ----------------------------------------------------------------------
+
+    def run(self) -> DeployReport:
+        """Run all phases; returns the report (also on a fault: see ``report.faults``)."""
+        restore = self._install_signal_handlers()
+        try:
+            self.preflight()
+            self.bus.configure()
+            self.bus.set_torque(True)
+            start_pose = self._safe_start(self.policy.start_targets())
+            self._ramp_to(start_pose)
+            self._control()
+            self._ramp_to(np.clip(np.zeros(len(self.names)), self.lower, self.upper))
+            self.report.stop_reason = self.report.stop_reason or "end of run"
+        except (ServoFault, BusError, SafetyLimitExceeded) as exc:
+            self._record_fault(exc)
+        finally:
+            restore()
+            self._torque_off()
+            self.telemetry.close()
+            self.report.retries = self.bus.stats.retries
+            self.report.failed_transfers = self.bus.stats.failures
+        return self.report
+
+    def _safe_start(self, pose: np.ndarray) -> np.ndarray:
+        pose = np.where(np.isfinite(pose), pose, 0.0)
+        return np.clip(pose, self.lower, self.upper)
+
+    def _present(self) -> np.ndarray:
+        state = self.bus.read_state()
+        return np.array([state.position[n] for n in self.names])
+
+    def _send(self, targets: np.ndarray) -> None:
+        self.bus.write_targets(dict(zip(self.names, targets.tolist(), strict=True)))
+
+    def _ramp_to(self, goal: np.ndarray) -> None:
+        """Move to ``goal`` [rad] at the rig's ramp speed, one control period per step."""
+        max_step = self.rig.safety.ramp_speed_rad_s * self.dt
+        start = np.clip(self._present(), self.lower, self.upper)
+        t0 = self.clock()
+        for k, pose in enumerate(ramp(start, goal, max_step), start=1):
+            self._send(pose)
+            self._wait_until(t0 + k * self.dt)
+            self._check_errors()
+
+    def _wait_until(self, deadline: float) -> None:
+        remaining = deadline - self.clock()
+        if remaining > 0:
+            self.sleep(remaining)
+
+    def _check_errors(self) -> None:
+        fault = self.bus.fault_from_errors(self.bus.read_errors())
+        if fault is not None:
+            raise fault
+
+    def _read_health(self, force: bool = False) -> None:
+        now = self.clock()
+        if force or now - self._last_health >= self.rig.safety.health_period_s:
+            self._health = self.bus.read_health()
+            self._last_health = now
+            temps = [h.temperature_c for h in self._health]
+            if temps:
+                self.report.max_temperature_c = float(
+                    np.nanmax([self.report.max_temperature_c, *temps])
+                )
+
+    def _control(self) -> None:
+        observers = self._observers()
+        safety = SafetyFilter(
+            self.lower,
+            self.upper,
+            self.rig.safety.max_speed_rad_s * self.dt,
+            last=np.clip(self._present(), self.lower, self.upper),
+        )
+        n_cycles = None if self.seconds is None else max(1, round(self.seconds / self.dt))
+        start = self.clock()
+        self.report.extra["loop_started_monotonic_s"] = start
+        previous = start
+        k = 0
+        while not self.stop_requested and (n_cycles is None or k < n_cycles):
+            deadline = start + k * self.dt
+            self._wait_until(deadline)
+            began = self.clock()
+            state = self.bus.read_state()
+            fault = self.bus.fault_from_errors(self.bus.read_errors())
+            if fault is not None:
+                raise fault
+            obs = np.array([observers[n](state) for n in self.policy.observation_names])
+            raw = self.policy.targets(k * self.dt, obs)
+            targets = safety.apply(raw)
+            self._send(targets)
+            self._read_health()
+            ended = self.clock()
+            overrun = ended > deadline + self.dt
+            self.report.overruns += int(overrun)
+            if k:
+                self.report.periods_s.append(began - previous)
+            previous = began
+            self._log(began - start, k, began, ended, overrun, targets, state)
+            self.report.cycles += 1
+            k += 1
+            behind = int((self.clock() - start) // self.dt)
+            if behind > k:  # cycles that cannot be made up are skipped, not bunched
+                self.report.skipped_cycles += behind - k
+                k = behind
+        self.report.safety = dict(safety.counts)
+        if self.stop_requested:
+            self.report.stop_reason = "stop requested (signal)"
+
+    def _log(self, t, k, began, ended, overrun, targets, state) -> None:
+        period = 0.0 if self._last_began is None else (began - self._last_began) * 1000.0
+        self._last_began = began
+        temps = [h.temperature_c for h in self._health] or [float("nan")]
+        volts = [h.voltage_v for h in self._health] or [float("nan")]
+        self.telemetry.write(
+            t,
+            k,
+            period,
+            (ended - began) * 1000.0,
+            overrun,
+            targets,
+            [state.position[n] for n in self.names],
+            [state.load[n] for n in self.names],
+            max(temps),
+            min(volts),
+        )
+
+    # --- stopping ---------------------------------------------------------------------
+
+    def _record_fault(self, exc: Exception) -> None:
+        fault: dict[str, Any] = {"type": type(exc).__name__, "message": str(exc)}
+        if isinstance(exc, ServoFault):
+            joint = self.rig.by_id(exc.servo_id)
+            fault.update(
+                servo_id=exc.servo_id,
+                joint=joint.name if joint else None,
+                error_bits=exc.error_bits,
+            )
+        fault["cycle"] = self.report.cycles
+        self.report.faults.append(fault)
+        self.report.stop_reason = "fault"
+
+    def _torque_off(self) -> None:
+        """Torque off on every servo that answers, then read Torque Enable back."""
+        for _ in range(3):
+            try:
+                self.bus.set_torque(False)
+                break
+            except BusError:
+                continue
+        states = self.bus.torque_states()
+        self.report.torque_states = states
+        self.report.torque_off_verified = all(v is False for v in states.values())
+
+    def _install_signal_handlers(self) -> Callable[[], None]:
+        if threading.current_thread() is not threading.main_thread():
+            return lambda: None
+
+        def request_stop(signum: int, frame: object) -> None:
+            self.stop_requested = True
+
+        previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+
+        def restore() -> None:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+        return restore

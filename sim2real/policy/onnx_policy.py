@@ -1,0 +1,79 @@
+"""Run an exported ONNX policy with onnxruntime: what the deploy loop calls each cycle.
+
+Imports numpy and onnxruntime only, so it runs where MuJoCo is not installed.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sim2real.errors import ConfigError, PolicyMismatchError
+
+REQUIRED_METADATA = (
+    "schema_version",
+    "character",
+    "joint_names",
+    "observation_names",
+    "control_dt",
+    "model_sha256",
+    "policy_sha256",
+)
+SUPPORTED_SCHEMA = "1"
+
+
+class OnnxPolicy:
+    """An ONNX policy file and its metadata.
+
+    Attributes:
+        joint_names: the targets' order.
+        observation_names: the observation vector's entries ([] for a time-driven FDC).
+        control_dt: the control period the policy was made for [s].
+        time_input: True when the graph's input is time [s] (the FDC).
+    """
+
+    def __init__(self, path: Path) -> None:
+        import onnxruntime as ort
+
+        self.path = Path(path)
+        try:
+            self.session = ort.InferenceSession(str(self.path), providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own exception types
+            if not self.path.is_file():
+                raise ConfigError(f"{self.path}: policy file not found") from exc
+            raise ConfigError(f"{self.path}: not a valid ONNX policy: {exc}") from exc
+        meta = self.session.get_modelmeta().custom_metadata_map
+        missing = [k for k in REQUIRED_METADATA if k not in meta]
+        if missing:
+            raise PolicyMismatchError(
+                f"{self.path}: ONNX metadata lacks {', '.join(missing)}; export it with "
+                "`sim2real export POLICY.json -o OUT.onnx`"
+            )
+        if meta["schema_version"] != SUPPORTED_SCHEMA:
+            raise PolicyMismatchError(
+                f"{self.path}: ONNX policy schema_version {meta['schema_version']!r}; this "
+                f"sim2real reads {SUPPORTED_SCHEMA!r}"
+            )
+        self.metadata = dict(meta)
+        self.character = meta["character"]
+        self.joint_names = tuple(json.loads(meta["joint_names"]))
+        self.observation_names = tuple(json.loads(meta["observation_names"]))
+        self.control_dt = float(meta["control_dt"])
+        inputs = self.session.get_inputs()
+        self.input_name = inputs[0].name
+        self.time_input = self.input_name == "time"
+
+    def targets(self, t: float, observation: np.ndarray | None = None) -> np.ndarray:
+        """Targets [rad] in ``joint_names`` order at policy time ``t`` [s]."""
+        if self.time_input:
+            feed = np.array([t], dtype=np.float64)
+        else:
+            feed = np.asarray(observation, dtype=np.float64)[None]
+        out = self.session.run(None, {self.input_name: feed})[0]
+        return np.asarray(out, dtype=np.float64).reshape(-1)
+
+    def start_targets(self) -> np.ndarray:
+        """Where the policy starts (t = 0 with a zero observation) [rad]."""
+        return self.targets(0.0, np.zeros(len(self.observation_names)))
