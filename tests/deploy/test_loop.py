@@ -158,7 +158,7 @@ def test_overload_stops_within_one_cycle_and_names_the_servo(rig, onnx_path, tmp
 
 
 def test_a_missing_servo_fails_the_preflight(rig, onnx_path: Path) -> None:
-    report, bus = _run(rig, OnnxPolicy(onnx_path), missing_ids={12})
+    report, _ = _run(rig, OnnxPolicy(onnx_path), missing_ids={12})
     assert not report.ok and "servo id 12 (R2_pitch) does not answer" in report.faults[0]["message"]
     assert report.cycles == 0
     assert report.torque_states["R2_pitch"] is None  # unreachable: torque off not verified
