@@ -173,10 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = sub.add_parser(
         "demo",
-        help="the quick start: a short spider anneal, then its evaluation",
-        description="Anneal the spider for a few hundred iterations with a schedule "
-        "compressed to fit them (a few minutes on 2 cores), write policy.json and "
-        "anneal.png, then evaluate the result and the shipped policy.",
+        help="the quick start: anneal a spider, export it, dry-run it on virtual servos",
+        description="Anneal the spider for 1000 iterations with a schedule compressed to fit "
+        "them (about a minute on 2 cores) and write policy.json and anneal.png; evaluate it in "
+        "simulation; export it to ONNX; dry-run it through the deploy loop on a virtual servo "
+        "chain moving a MuJoCo spider; print both distances side by side.",
     )
     demo.add_argument(
         "--out",
@@ -268,6 +269,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from sim2real.anneal.run import AnnealSettings, prepare_out_dir, run_anneal
     from sim2real.characters import character_dir
+    from sim2real.policy.onnx_export import export_policy
     from sim2real.sim.evaluate import evaluate_policy
 
     out: Path = args.out
@@ -302,13 +304,54 @@ def _demo(args: argparse.Namespace) -> int:
         command=shlex.join(command),
     )
     _print_run(run_anneal(settings, progress=not args.quiet))
-    print("the demo policy:")
-    _print_evaluation(evaluate_policy(out / "policy.json", trials=3).summary(), False)
+    simulated = evaluate_policy(out / "policy.json", trials=3).summary()
+    print("the demo policy in simulation:")
+    _print_evaluation(simulated, False)
+    onnx_path, error = export_policy(out / "policy.json", out / "policy.onnx", force=True)
+    print(f"exported {onnx_path} (onnxruntime vs numpy: {error:.1g} rad)")
+    print(
+        "dry-run: the ONNX policy through the deploy loop, dynamixel_sdk and a virtual "
+        "servo chain moving a MuJoCo spider (10 s of real time)...",
+        flush=True,
+    )
+    dry = _dry_run(onnx_path, out / "dry_run.csv")
+    print(f"{'':28s}{'simulation':>12s}{'dry-run':>12s}")
+    print(
+        f"{'distance in 10 s [m]':28s}{simulated['distance_mean_m']:12.3f}"
+        f"{dry.get('distance_m', float('nan')):12.3f}"
+    )
+    print(
+        f"dry-run: {dry['cycles']} cycles at 50 Hz, {dry['overruns']} overruns, period p99 "
+        f"{dry['period_p99_ms']:.1f} ms, torque off verified: {dry['torque_off_verified']}; "
+        f"telemetry in {out / 'dry_run.csv'}"
+    )
     shipped = character_dir("spider") / "policy.json"
     if shipped.is_file():
-        print("the shipped policy (full schedule):")
+        print("the shipped policy (full schedule), in simulation:")
         _print_evaluation(evaluate_policy(shipped, trials=3).summary(), False)
-    return 0
+    return 0 if dry["ok"] else 1
+
+
+def _dry_run(onnx_path: Path, log: Path) -> dict:
+    """`sim2real deploy --emulator --physics --seconds 10` on ``onnx_path``; its summary."""
+    from sim2real.deploy.loop import DeployLoop
+    from sim2real.deploy.telemetry import TelemetryWriter
+    from sim2real.emulator.process import EmulatorProcess
+    from sim2real.hal.dynamixel import DynamixelBus
+    from sim2real.hal.rig import default_rig_path, load_rig
+    from sim2real.policy.onnx_policy import OnnxPolicy
+
+    rig = load_rig(default_rig_path())
+    policy = OnnxPolicy(onnx_path)
+    emulator = EmulatorProcess(rig.path, physics=True).start()
+    try:
+        with DynamixelBus(rig=rig, port_name=emulator.path) as bus:
+            telemetry = TelemetryWriter(log, policy.joint_names)
+            report = DeployLoop(bus, policy, rig, seconds=10.0, telemetry=telemetry).run()
+    finally:
+        emulator.stop()
+    report.extra["distance_m"] = emulator.summary.get("distance_m", float("nan"))
+    return report.summary()
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -6,16 +6,17 @@ Phases of ``DeployLoop.run``:
    rig's model and reports no hardware error;
 2. **configure**: return delay 0, position mode, limits, gains, bus watchdog armed;
    torque on;
-3. **ramp up** from the present pose to the policy's start pose at the rig's
-   ramp speed;
+3. **ramp up** from the present pose to the policy's start pose, the model's
+   ``home`` keyframe (each joint's ``home_rad`` in the rig file, 0 by default), at
+   the rig's ramp speed: ``sim2real evaluate`` starts every episode there at t = 0;
 4. **loop** at the policy's control rate on a monotonic clock with deadline
    scheduling (cycle k starts at start + k * control_dt; a late cycle is an
    overrun, and cycles that cannot be made up are skipped, never bunched). Each
    cycle: read state and hardware errors -> observation -> onnxruntime ->
    SafetyFilter -> one sync write. Temperature and voltage are read every
    ``health_period_s``;
-5. **stop**: at the end, on Ctrl-C or SIGTERM, ramp to the rest pose (all joints
-   at 0, the home stance), then torque off. On a servo fault, a failed transfer
+5. **stop**: at the end, on Ctrl-C or SIGTERM, ramp to the rest pose (the home
+   stance again), then torque off. On a servo fault, a failed transfer
    (a burst of timeouts) or an unplug: stop at once, torque off on every servo
    that still answers. Either way Torque Enable is read back from every servo.
 
@@ -118,6 +119,7 @@ class DeployLoop:
         self._check_joints()
         self.lower = np.array([rig.joint(n).min_rad for n in self.names])
         self.upper = np.array([rig.joint(n).max_rad for n in self.names])
+        self.home = np.clip([rig.joint(n).home_rad for n in self.names], self.lower, self.upper)
 
     # --- set-up -----------------------------------------------------------------------
 
@@ -182,10 +184,11 @@ class DeployLoop:
             self.preflight()
             self.bus.configure()
             self.bus.set_torque(True)
-            start_pose = self._safe_start(self.policy.start_targets())
-            self._ramp_to(start_pose)
+            # the policy's start pose is the model's home keyframe: evaluate starts every
+            # episode there at t = 0, so the rig does too
+            self._ramp_to(self.home)
             self._control()
-            self._ramp_to(np.clip(np.zeros(len(self.names)), self.lower, self.upper))
+            self._ramp_to(self.home)
             self.report.stop_reason = self.report.stop_reason or "end of run"
         except (ServoFault, BusError, SafetyLimitExceeded) as exc:
             self._record_fault(exc)
@@ -196,10 +199,6 @@ class DeployLoop:
             self.report.retries = self.bus.stats.retries
             self.report.failed_transfers = self.bus.stats.failures
         return self.report
-
-    def _safe_start(self, pose: np.ndarray) -> np.ndarray:
-        pose = np.where(np.isfinite(pose), pose, 0.0)
-        return np.clip(pose, self.lower, self.upper)
 
     def _present(self) -> np.ndarray:
         state = self.bus.read_state()
@@ -275,6 +274,8 @@ class DeployLoop:
             self.report.cycles += 1
             k += 1
             behind = int((self.clock() - start) // self.dt)
+            if n_cycles is not None:
+                behind = min(behind, n_cycles)
             if behind > k:  # cycles that cannot be made up are skipped, not bunched
                 self.report.skipped_cycles += behind - k
                 k = behind

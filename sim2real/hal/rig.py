@@ -60,6 +60,8 @@ class RigJoint:
         model: the servo model.
         calibration: direction and zero offset.
         min_rad, max_rad: joint limits [rad]; targets beyond them are refused.
+        home_rad: the joint's angle in the model's home keyframe [rad], where the deploy
+            loop starts the policy and comes to rest.
     """
 
     name: str
@@ -68,6 +70,7 @@ class RigJoint:
     calibration: JointCalibration
     min_rad: float
     max_rad: float
+    home_rad: float = 0.0
 
     @property
     def limit_ticks(self) -> tuple[int, int]:
@@ -302,7 +305,10 @@ def _load_joints(path: Path, root: TomlTable, default_model: ServoModel) -> tupl
         high = table.number("max_rad")
         if low >= high:
             raise ConfigError(f"{table.where('min_rad')}: must be below max_rad ({high})")
-        joint = RigJoint(name, servo_id, model, calibration, low, high)
+        home = table.number("home_rad", 0.0)
+        if not low <= home <= high:
+            raise ConfigError(f"{table.where('home_rad')} = {home}: must lie in [{low}, {high}]")
+        joint = RigJoint(name, servo_id, model, calibration, low, high, home)
         lo_ticks, hi_ticks = joint.limit_ticks
         first, last = spec.position_ticks
         if lo_ticks < first or hi_ticks > last:
@@ -382,4 +388,6 @@ def rig_to_toml(rig: RigConfig) -> str:
             f"min_rad = {joint.min_rad!r}",
             f"max_rad = {joint.max_rad!r}",
         ]
+        if joint.home_rad:
+            lines.append(f"home_rad = {joint.home_rad!r}")
     return "\n".join(lines) + "\n"

@@ -102,14 +102,22 @@ def test_a_clean_run(rig, onnx_path: Path, tmp_path: Path) -> None:
     assert max(abs(v) for v in state.position.values()) < 0.05
 
 
-def test_it_ramps_to_the_start_pose_before_the_policy_runs(rig, onnx_path: Path, tmp_path) -> None:
+def test_it_ramps_to_home_and_starts_the_policy_there(rig, onnx_path: Path, tmp_path) -> None:
+    """As `sim2real evaluate`: the policy's t = 0 finds the rig in the home keyframe."""
     log = tmp_path / "run.csv"
     policy = OnnxPolicy(onnx_path)
-    _run(rig, policy, seconds=0.2, log=log)
+    timeline = Timeline()
+    bus_start = {"L1_yaw": 0.3, "R2_pitch": -0.4}  # where the builder left the legs
+    report, _ = _run(rig, policy, seconds=0.2, log=log, timeline=timeline, initial_angles=bus_start)
     first = next(csv.DictReader(log.open()))
-    start = policy.start_targets()
     positions = np.array([float(first[f"position_{n}"]) for n in policy.joint_names])
-    assert np.max(np.abs(positions - start)) < 0.06  # already there when t = 0
+    assert np.max(np.abs(positions)) < 0.03  # home (all joints at 0), to the servo's lag
+    # the first target is the policy's t = 0 target, at most one capped step from the pose
+    step = rig.safety.max_speed_rad_s * policy.control_dt
+    expected = positions + np.clip(policy.start_targets() - positions, -step, step)
+    targets = np.array([float(first[f"target_{n}"]) for n in policy.joint_names])
+    assert np.allclose(targets, expected, atol=1e-4)
+    assert report.ok
 
 
 def test_nan_targets_hold_the_last_target(rig, onnx_path: Path) -> None:
@@ -140,7 +148,7 @@ def test_overload_stops_within_one_cycle_and_names_the_servo(rig, onnx_path, tmp
     )
     seen = {}
 
-    def overload() -> None:  # 3 s in: the ramp to the start pose (~1.8 s) is over
+    def overload() -> None:  # 3 s in: well inside the policy's run
         seen["cycles"] = loop.report.cycles
         bus.inject_overload(7)
 
@@ -185,7 +193,7 @@ def test_a_burst_of_timeouts_stops_the_run(rig, onnx_path: Path) -> None:
 def test_an_occasional_timeout_is_retried_and_counted(rig, onnx_path: Path) -> None:
     timeline = Timeline()
     holder = {}
-    timeline.at(3.0, lambda: holder["bus"].inject_timeouts(3, 1))
+    timeline.at(0.5, lambda: holder["bus"].inject_timeouts(3, 1))
     policy = OnnxPolicy(onnx_path)
     bus = MockBus(rig=rig, clock=timeline.clock)
     holder["bus"] = bus
@@ -208,7 +216,7 @@ def test_sigterm_ramps_to_rest_and_turns_torque_off(rig, onnx_path: Path) -> Non
 
 def test_late_cycles_are_counted_and_skipped_not_bunched(rig, onnx_path: Path) -> None:
     timeline = Timeline()
-    timeline.at(3.0, lambda: timeline.clock.advance(0.075))  # the machine paused 75 ms
+    timeline.at(1.5, lambda: timeline.clock.advance(0.075))  # the machine paused 75 ms
     report, _ = _run(rig, OnnxPolicy(onnx_path), seconds=3.0, timeline=timeline)
     # 75 ms late: that cycle overruns, the next two are skipped, the third runs at once
     assert report.ok and report.overruns == 1 and report.skipped_cycles == 2
