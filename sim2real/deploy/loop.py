@@ -25,6 +25,7 @@ Time comes from ``clock``/``sleep``, injected in tests.
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import threading
@@ -247,6 +248,9 @@ class DeployLoop:
             last=np.clip(self._present(), self.lower, self.upper),
         )
         n_cycles = None if self.seconds is None else max(1, round(self.seconds / self.dt))
+        # move everything allocated so far out of the collector's way: no long GC pauses
+        gc.collect()
+        gc.freeze()
         start = self.clock()
         self.report.extra["loop_started_monotonic_s"] = start
         previous = start
@@ -256,7 +260,8 @@ class DeployLoop:
             self._wait_until(deadline)
             began = self.clock()
             state = self.bus.read_state()
-            fault = self.bus.fault_from_errors(self.bus.read_errors())
+            errors = state.errors if state.errors is not None else self.bus.read_errors()
+            fault = self.bus.fault_from_errors(errors)
             if fault is not None:
                 raise fault
             obs = np.array([observers[n](state) for n in self.policy.observation_names])

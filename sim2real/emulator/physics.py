@@ -55,6 +55,7 @@ class RigPhysics:
             device.externally_driven = True
         self.sim_time = 0.0
         self.lag_s = 0.0
+        self._last_now = 0.0
         root = self.scene.root_qpos_adr
         self._root = root
         self.start_pos = self.data.qpos[root : root + 3].copy()
@@ -93,6 +94,10 @@ class RigPhysics:
         """Step the rig up to bus time ``now`` [s], then update every servo."""
         step = self.model.opt.timestep
         target = now - self.lag_s
+        if self.sim_time + step > target:
+            return  # not a physics step yet: the servos keep their last state
+        dt = now - self._last_now
+        self._last_now = now
         budget = self.sim_time + MAX_CATCH_UP_S
         while self.sim_time + step <= target:
             if self.sim_time + step > budget:

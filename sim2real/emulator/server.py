@@ -168,7 +168,6 @@ class Emulator:
                 timeout = max(0.0, min(timeout, self._outbox[0][0] - now))
             readable, _, _ = select.select([self.master], [], [], timeout)
             now = self.now()
-            self._advance(now)
             if readable:
                 try:
                     data = os.read(self.master, 65536)
@@ -183,7 +182,9 @@ class Emulator:
             elif self.reader.pending and now - self._last_rx > IDLE_RESYNC_S:
                 for packet in self.reader.resync():  # a half packet that never completed
                     self._answer(packet, now)
+            # answer first (with the state of the last advance, < 1 ms old), then move on
             self._flush(self.now())
+            self._advance(self.now())
 
     def _inject(self, now: float) -> None:
         for servo_id, at in list(self.faults.overload_at.items()):

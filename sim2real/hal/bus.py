@@ -28,6 +28,10 @@ STATE_BLOCK = (126, 10)
 #: Present Input Voltage (144, 2) and Present Temperature (146, 1)
 HEALTH_BLOCK = (144, 3)
 HARDWARE_ERROR_ADDRESS = 70
+#: what ``configure`` maps into Indirect Data 1..11: Hardware Error Status, then the
+#: state block, so that one sync read per cycle also brings every servo's errors
+INDIRECT_STATE = (HARDWARE_ERROR_ADDRESS, *range(STATE_BLOCK[0], STATE_BLOCK[0] + STATE_BLOCK[1]))
+INDIRECT_ADDRESS_BASE, INDIRECT_DATA_BASE = 168, 224
 ALERT_BIT = 0x80
 
 
@@ -63,12 +67,15 @@ class BusState:
         load: delivered torque as a signed fraction of the stall torque (from Present
             Load, or Present Current / stall current).
         stamp_s: the bus clock when the read completed [s].
+        errors: Hardware Error Status by joint, when the read brought it (after
+            ``configure`` mapped it in through the indirect addresses), else None.
     """
 
     position: dict[str, float]
     velocity: dict[str, float]
     load: dict[str, float]
     stamp_s: float
+    errors: dict[str, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -134,6 +141,8 @@ class RegisterBus:
     clock: Callable[[], float] = time.monotonic
     stats: BusStats = field(default_factory=BusStats)
     is_open: bool = False
+    #: True once ``configure`` has mapped errors + state into the indirect block
+    indirect_state: bool = False
 
     # --- raw transfers, provided by the backend ---------------------------------------
 
@@ -330,6 +339,7 @@ class RegisterBus:
             self.write_register(joint, "max_position_limit", hi)
             self.write_register(joint, "status_return_level", 2)
             self._write_ram_settings(joint)
+        self.indirect_state = True
 
     def _write_ram_settings(self, joint: RigJoint) -> None:
         gains = self.rig.gains
@@ -341,6 +351,19 @@ class RegisterBus:
         # writing 0 first clears an expired watchdog, then arm it
         self.write_register(joint, "bus_watchdog", 0)
         self.write_register(joint, "bus_watchdog", self.rig.watchdog_ms // 20)
+        # map Hardware Error Status and the state block into Indirect Data 1..11
+        block = b"".join(a.to_bytes(2, "little") for a in INDIRECT_STATE)
+        error = self._retry(
+            "writing the indirect addresses",
+            lambda: self._raw_write(joint.servo_id, INDIRECT_ADDRESS_BASE, block),
+            joint.servo_id,
+        )
+        self._check_alert(joint.servo_id, int(error))
+        if error & 0x7F:
+            raise BusError(
+                f"{describe(joint, joint.servo_id)}: indirect addresses refused (status error "
+                f"0x{error:02x}: {_status_error_text(int(error))})"
+            )
 
     def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None:
         """Torque on or off, for every joint (default) in one sync write."""
@@ -401,12 +424,22 @@ class RegisterBus:
             raise
 
     def read_state(self) -> BusState:
-        """Positions [rad], velocities [rad/s] and loads of every joint, one sync read."""
-        address, size = STATE_BLOCK
-        raw = self._sync_read(address, size, "state sync read")
+        """Positions [rad], velocities [rad/s] and loads of every joint, one sync read.
+
+        After ``configure`` the read goes through the indirect block and also brings
+        each servo's Hardware Error Status (``BusState.errors``).
+        """
+        if self.indirect_state:
+            raw = self._sync_read(INDIRECT_DATA_BASE, len(INDIRECT_STATE), "state sync read")
+            errors = {j.name: raw[j.servo_id][0] for j in self.rig.joints}
+            blocks = {i: data[1:] for i, data in raw.items()}
+        else:
+            address, size = STATE_BLOCK
+            blocks = self._sync_read(address, size, "state sync read")
+            errors = None
         position, velocity, load = {}, {}, {}
         for joint in self.rig.joints:
-            data = raw[joint.servo_id]
+            data = blocks[joint.servo_id]
             cal, spec = joint.calibration, joint.model.spec
             effort = int.from_bytes(data[0:2], "little", signed=True)
             velocity_counts = int.from_bytes(data[2:6], "little", signed=True)
@@ -418,7 +451,7 @@ class RegisterBus:
             position[joint.name] = cal.ticks_to_rad(ticks)
             velocity[joint.name] = cal.velocity_to_rad_s(velocity_counts)
             load[joint.name] = cal.effort_sign(fraction)
-        return BusState(position, velocity, load, self.clock())
+        return BusState(position, velocity, load, self.clock(), errors)
 
     def read_health(self) -> list[ServoHealth]:
         """Voltage, temperature and Hardware Error Status of every servo (two sync reads)."""

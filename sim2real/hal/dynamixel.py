@@ -11,12 +11,16 @@ hardware errors are read from address 70 by ``read_health`` at a lower rate.
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from sim2real.errors import BusError
 from sim2real.hal.bus import RegisterBus, TransferError
+
+#: before a retry: the line must be silent this long [s], waiting at most DRAIN_MAX_S
+DRAIN_QUIET_S, DRAIN_MAX_S = 0.003, 0.05
 
 try:  # a vanished tty raises termios.error from pyserial, which is no OSError
     import termios
@@ -96,7 +100,22 @@ class DynamixelBus(RegisterBus):
         self.port.closePort()
 
     def _raw_clear(self) -> None:
+        """Before a retry, wait for the line to go quiet, dropping what arrives.
+
+        A reply to the failed request may still be on its way; the SDK takes any
+        status packet whose id matches as the answer, so a late one would pass for
+        the retry's answer (and a state block for an error byte). Bounded to 50 ms.
+        """
         with contextlib.suppress(*SERIAL_ERRORS):
+            start = quiet_since = time.monotonic()
+            while time.monotonic() - start < DRAIN_MAX_S:
+                now = time.monotonic()
+                if self.port.getBytesAvailable():
+                    self.port.clearPort()
+                    quiet_since = now
+                elif now - quiet_since >= DRAIN_QUIET_S:
+                    break
+                time.sleep(0.0005)
             self.port.clearPort()
 
     def _raw_ping(self, servo_id: int) -> tuple[int, int] | None:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from sim2real.servos.control_table import Access, Area
 from sim2real.servos.gains import kp_from_register, kv_from_register
-from sim2real.servos.models import ServoModel
+from sim2real.servos.models import INDIRECT_DATA_BASE, ServoModel
 from sim2real.servos.response import ResponseParams, ServoResponse
 
 OVERLOAD_BIT, OVERHEAT_BIT, VOLTAGE_BIT = 0x20, 0x04, 0x01
@@ -97,15 +97,53 @@ class ServoDevice:
         return ALERT if self.regs["hardware_error_status"] else 0
 
     def read(self, address: int, size: int) -> bytes:
-        """``size`` bytes from ``address``; bytes of no item read 0."""
+        """``size`` bytes from ``address``; bytes of no item read 0.
+
+        Indirect Data bytes read the byte their Indirect Address names.
+        """
         out = bytearray(size)
         for register in self.model.table.covering(address, size):
-            data = register.encode(self.regs[register.name])
+            if register.name.startswith("indirect_data_"):
+                n = int(register.name.rsplit("_", 1)[1])
+                data = self._byte_at(self.regs[f"indirect_address_{n}"])
+            else:
+                data = register.encode(self.regs[register.name])
             for k in range(register.size):
                 offset = register.address + k - address
                 if 0 <= offset < size:
                     out[offset] = data[k]
         return bytes(out)
+
+    def _byte_at(self, address: int) -> bytes:
+        for register in self.model.table.covering(address, 1):
+            if not register.name.startswith("indirect_data_"):
+                return register.encode(self.regs[register.name])[address - register.address :][:1]
+        return b"\x00"
+
+    def _resolve_indirect(self, address: int, data: bytes) -> list[tuple[int, bytes]] | None:
+        """Turn bytes written to Indirect Data into writes to the items they name.
+
+        Returns (address, data) writes, or None when they split an item (Data Length Error).
+        """
+        direct: list[tuple[int, bytes]] = []
+        mapped: dict[int, int] = {}
+        for offset, byte in enumerate(data):
+            register = self.model.table.at(address + offset)
+            if register is not None and register.name.startswith("indirect_data_"):
+                n = int(register.name.rsplit("_", 1)[1])
+                mapped[self.regs[f"indirect_address_{n}"]] = byte
+            else:
+                direct.append((address + offset, bytes([byte])))
+        if not mapped:
+            return [(address, bytes(data))]
+        writes = [(address, bytes(data[: len(direct)]))] if direct else []
+        for register in self.model.table.covering(min(mapped), max(mapped) - min(mapped) + 1):
+            span = range(register.address, register.address + register.size)
+            if all(a in mapped for a in span):
+                writes.append((register.address, bytes(mapped[a] for a in span)))
+            elif any(a in mapped for a in span):
+                return None
+        return writes
 
     def check_write(self, address: int, data: bytes) -> tuple[int, dict[str, int]]:
         """(status error, the values a write would set), without changing anything."""
@@ -138,6 +176,13 @@ class ServoDevice:
 
     def write(self, address: int, data: bytes) -> int:
         """Write raw bytes; returns the status error (the Alert bit included)."""
+        if address + len(data) >= INDIRECT_DATA_BASE and address < INDIRECT_DATA_BASE + 28:
+            writes = self._resolve_indirect(address, data)
+            if writes is None:
+                return DATA_LENGTH_ERROR | self.status_error
+            if len(writes) != 1 or writes[0][0] != address:
+                errors = [self.write(a, d) & 0x7F for a, d in writes]
+                return (max(errors) if errors else 0) | self.status_error
         error, updates = self.check_write(address, data)
         if error:
             return error | self.status_error

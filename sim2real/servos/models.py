@@ -21,6 +21,10 @@ EEPROM, RAM = Area.EEPROM, Area.RAM
 CURRENT_MODE, VELOCITY_MODE, POSITION_MODE = 0, 1, 3
 EXTENDED_POSITION_MODE, CURRENT_BASED_POSITION_MODE, PWM_MODE = 4, 5, 16
 
+#: Indirect Address/Data pairs of the X-series (168..223 and 224..251)
+INDIRECT_COUNT = 28
+INDIRECT_ADDRESS_BASE, INDIRECT_DATA_BASE = 168, 224
+
 #: Hardware Error Status / Shutdown bits (addresses 70 and 63)
 HARDWARE_ERROR_BITS = {
     0: "input voltage error",
@@ -121,6 +125,13 @@ def _x_series(
         Register("present_input_voltage", 144, 2, R, RAM, "0.1 V", 0, 65535, 0),
         Register("present_temperature", 146, 1, R, RAM, "1 degC", 0, 255, 0),
     ]
+    # Indirect Address n (168 + 2(n-1)) names the byte that Indirect Data n (224 + n-1)
+    # reads and writes, so scattered items can be read in one contiguous block
+    for n in range(1, INDIRECT_COUNT + 1):
+        items.append(
+            Register(f"indirect_address_{n}", 166 + 2 * n, 2, RW, RAM, "address", 64, 251, 223 + n)
+        )
+        items.append(Register(f"indirect_data_{n}", 223 + n, 1, RW, RAM, "", 0, 255, 0))
     if current_limit is None:
         items.append(Register("present_load", 126, 2, R, RAM, "0.1 %", -1000, 1000, 0, True))
     else:

@@ -138,3 +138,27 @@ def test_scan_finds_every_servo_with_model_and_firmware(wire) -> None:
     assert {s.model_name for s in found} == {"XL430-W250"}
     assert found[0].joint == "L1_yaw" and found[0].firmware == 46
     assert [s.servo_id for s in bus.scan(ids=[3, 99])] == [3]
+
+
+def test_after_configure_one_sync_read_brings_state_and_errors(wire, rig) -> None:
+    bus, port, chain = wire
+    bus.configure()
+    port.sent.clear()
+    chain.servos[6].regs["hardware_error_status"] = 0x04  # overheating
+    chain.servos[6].regs["present_position"] = 2048 + 1024
+    state = bus.read_state()
+    (packet,) = port.sent
+    assert packet.inst == p.SYNC_READ
+    assert int.from_bytes(packet.params[0:2], "little") == 224  # Indirect Data 1
+    assert int.from_bytes(packet.params[2:4], "little") == 11  # error byte + state block
+    assert state.errors["L3_pitch"] == 0x04 and state.errors["L1_yaw"] == 0
+    assert state.position["L3_pitch"] == pytest.approx(math.pi / 2)
+    fault = bus.fault_from_errors(state.errors)
+    assert fault is not None and fault.servo_id == 6
+
+
+def test_a_retry_waits_for_late_replies_to_drain(wire) -> None:
+    bus, port, _ = wire
+    port.rx += b"\xff\xff\xfd\x00\x05stale reply"  # bytes of an old answer still arriving
+    bus._raw_clear()
+    assert port.getBytesAvailable() == 0
