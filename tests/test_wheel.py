@@ -91,3 +91,10 @@ def test_wheel_installs_and_evaluates_the_shipped_policy(tmp_path: Path) -> None
     summary = json.loads(result.stdout)
     assert summary["character"] == "spider" and summary["trials"] == 1
     assert summary["distance_mean_m"] > 0.1
+    # the rig file travels too: the hardware tools find it with no checkout around
+    check = subprocess.run(
+        [str(env_dir / "bin" / "sim2real"), "hw", "check", "--mock", "--json"],
+        check=True, capture_output=True, text=True, cwd=outside,
+    )
+    report = json.loads(check.stdout)
+    assert report["ok"] and report["rig"].startswith(str(env_dir))

@@ -8,6 +8,7 @@ Source: ROBOTIS e-Manual, X-series control tables
 from __future__ import annotations
 
 import enum
+import functools
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
@@ -84,20 +85,40 @@ class ControlTable:
         return name in self.registers
 
     def __iter__(self) -> Iterator[Register]:
-        return iter(sorted(self.registers.values(), key=lambda r: r.address))
+        return iter(self._by_address)
+
+    @functools.cached_property
+    def _by_address(self) -> tuple[Register, ...]:
+        return tuple(sorted(self.registers.values(), key=lambda r: r.address))
+
+    @functools.cached_property
+    def _starts(self) -> dict[int, Register]:
+        return {r.address: r for r in self.registers.values()}
+
+    @functools.cached_property
+    def _owners(self) -> tuple[Register | None, ...]:
+        """The register each byte address belongs to (None for a gap)."""
+        owners: list[Register | None] = [None] * self.size
+        for register in self._by_address:
+            for k in range(register.size):
+                owners[register.address + k] = register
+        return tuple(owners)
 
     def at(self, address: int) -> Register | None:
         """The register that starts at ``address``, if any."""
-        for register in self.registers.values():
-            if register.address == address:
-                return register
-        return None
+        return self._starts.get(address)
 
     def covering(self, address: int, length: int) -> list[Register]:
-        """Registers overlapping bytes [address, address + length)."""
-        return [r for r in self if r.address < address + length and address < r.address + r.size]
+        """Registers overlapping bytes [address, address + length), in address order."""
+        out: list[Register] = []
+        owners = self._owners
+        for a in range(max(0, address), min(address + length, len(owners))):
+            register = owners[a]
+            if register is not None and (not out or out[-1] is not register):
+                out.append(register)
+        return out
 
-    @property
+    @functools.cached_property
     def size(self) -> int:
         """Bytes from address 0 to the end of the last register."""
         return max(r.address + r.size for r in self.registers.values())
