@@ -94,7 +94,10 @@ def test_wheel_installs_and_evaluates_the_shipped_policy(tmp_path: Path) -> None
     # the rig file travels too: the hardware tools find it with no checkout around
     check = subprocess.run(
         [str(env_dir / "bin" / "sim2real"), "hw", "check", "--mock", "--json"],
-        check=True, capture_output=True, text=True, cwd=outside,
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=outside,
     )
     report = json.loads(check.stdout)
     assert report["ok"] and report["rig"].startswith(str(env_dir))

@@ -29,8 +29,7 @@ from sim2real.anneal.annealer import Annealer, AnnealResult, LogRow
 from sim2real.anneal.schedule import Schedule
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import save_policy
-from sim2real.sim.character import Character, load_character, make_policy
-from sim2real.sim.rollout import EpisodeRunner
+from sim2real.sim.character import Character, load_character, make_policy, make_runner
 
 CSV_COLUMNS = (
     "iteration",
@@ -158,15 +157,7 @@ def run_anneal(settings: AnnealSettings, progress: bool = True) -> RunSummary:
             "parameters"
         )
     n_candidates = max(1, int(settings.candidates))
-    runner = EpisodeRunner(
-        character.scene,
-        character.controller,
-        character.task,
-        character.config.control_dt,
-        character.config.n_substeps,
-        n_sims=n_candidates,
-        n_threads=settings.threads,
-    )
+    runner = make_runner(character, n_candidates, settings.threads)
     x0 = character.controller.initial_params(np.random.default_rng([settings.seed, 0]))
     annealer = Annealer(
         space, step_constants(character), schedule, settings.seed, x0, settings.iterations

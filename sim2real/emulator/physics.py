@@ -20,8 +20,9 @@ from sim2real.hal.rig import RigConfig
 from sim2real.sim.character import load_character
 from sim2real.tasks.base import heading
 
-#: at most this much simulated time per advance [s]; a paused host makes physics lag
-MAX_CATCH_UP_S = 0.1
+#: at most this much simulated time per advance [s]: a VM pause (30-80 ms here) is caught
+#: up with, a longer stall makes the physics lag behind the bus clock (reported)
+MAX_CATCH_UP_S = 0.5
 
 
 class RigPhysics:

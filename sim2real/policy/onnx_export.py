@@ -27,20 +27,11 @@ from onnx import TensorProto, helper, numpy_helper
 from sim2real.controllers.fdc import FrequencyDomainController
 from sim2real.errors import ConfigError, Sim2RealError
 from sim2real.policy.controller import controller_from_policy
+from sim2real.policy.onnx_policy import METADATA_KEYS, SCHEMA_VERSION
 from sim2real.policy.policy_file import PolicyFile, load_policy
 
-ONNX_SCHEMA_VERSION = 1
 OPSET = 17
 TOLERANCE_RAD = 1e-5
-METADATA_KEYS = (
-    "schema_version",
-    "character",
-    "joint_names",
-    "observation_names",
-    "control_dt",
-    "model_sha256",
-    "policy_sha256",
-)
 
 
 class ExportVerificationError(Sim2RealError):
@@ -99,7 +90,7 @@ def policy_to_onnx(policy: PolicyFile, policy_sha256: str) -> onnx.ModelProto:
     )
     model.ir_version = 8  # readable by onnxruntime >= 1.10
     metadata = {
-        "schema_version": str(ONNX_SCHEMA_VERSION),
+        "schema_version": str(SCHEMA_VERSION),
         "character": policy.character,
         "joint_names": json.dumps(list(policy.joint_names)),
         "observation_names": json.dumps([]),

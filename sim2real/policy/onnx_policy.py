@@ -12,7 +12,8 @@ import numpy as np
 
 from sim2real.errors import ConfigError, PolicyMismatchError
 
-REQUIRED_METADATA = (
+#: the metadata_props every exported policy carries (``sim2real export`` writes them)
+METADATA_KEYS = (
     "schema_version",
     "character",
     "joint_names",
@@ -21,7 +22,7 @@ REQUIRED_METADATA = (
     "model_sha256",
     "policy_sha256",
 )
-SUPPORTED_SCHEMA = "1"
+SCHEMA_VERSION = 1
 
 
 class OnnxPolicy:
@@ -45,16 +46,16 @@ class OnnxPolicy:
                 raise ConfigError(f"{self.path}: policy file not found") from exc
             raise ConfigError(f"{self.path}: not a valid ONNX policy: {exc}") from exc
         meta = self.session.get_modelmeta().custom_metadata_map
-        missing = [k for k in REQUIRED_METADATA if k not in meta]
+        missing = [k for k in METADATA_KEYS if k not in meta]
         if missing:
             raise PolicyMismatchError(
                 f"{self.path}: ONNX metadata lacks {', '.join(missing)}; export it with "
                 "`sim2real export POLICY.json -o OUT.onnx`"
             )
-        if meta["schema_version"] != SUPPORTED_SCHEMA:
+        if meta["schema_version"] != str(SCHEMA_VERSION):
             raise PolicyMismatchError(
                 f"{self.path}: ONNX policy schema_version {meta['schema_version']!r}; this "
-                f"sim2real reads {SUPPORTED_SCHEMA!r}"
+                f"sim2real reads {SCHEMA_VERSION}"
             )
         self.metadata = dict(meta)
         self.character = meta["character"]

@@ -19,6 +19,7 @@ from sim2real.controllers.base import Controller
 from sim2real.controllers.factory import make_controller
 from sim2real.errors import PolicyMismatchError
 from sim2real.policy.policy_file import PolicyFile
+from sim2real.sim.rollout import EpisodeRunner
 from sim2real.sim.scene import Scene, file_sha256, load_scene
 from sim2real.tasks import Task, make_task
 
@@ -49,6 +50,23 @@ def load_character(name_or_path: str | Path, terrain: str = "flat", seed: int = 
     scene = load_scene(config, terrain, seed)
     controller = make_controller(config.controller, scene.joint_names, scene.joint_range)
     return Character(config, scene, controller, make_task(config.fitness), terrain, seed)
+
+
+def make_runner(
+    character: Character, n_sims: int, n_threads: int = 0, closed_loop: bool = False
+) -> EpisodeRunner:
+    """An EpisodeRunner for up to ``n_sims`` episodes of ``character`` at its control rate."""
+    cfg = character.config
+    return EpisodeRunner(
+        character.scene,
+        character.controller,
+        character.task,
+        cfg.control_dt,
+        cfg.n_substeps,
+        n_sims=n_sims,
+        n_threads=n_threads,
+        closed_loop=closed_loop,
+    )
 
 
 def make_policy(character: Character, params: np.ndarray, provenance: dict[str, Any]) -> PolicyFile:

@@ -14,8 +14,7 @@ from typing import Any
 import numpy as np
 
 from sim2real.policy.policy_file import load_policy
-from sim2real.sim.character import load_character, policy_params
-from sim2real.sim.rollout import EpisodeRunner
+from sim2real.sim.character import load_character, make_runner, policy_params
 from sim2real.sim.terrain import check_terrain
 
 
@@ -81,15 +80,7 @@ def evaluate_policy(
         key: np.zeros(trials) for key in ("distance", "lateral", "fitness", "fell", "diverged")
     }
     for character, rows in groups:
-        runner = EpisodeRunner(
-            character.scene,
-            character.controller,
-            character.task,
-            character.config.control_dt,
-            character.config.n_substeps,
-            n_sims=len(rows),
-            n_threads=threads,
-        )
+        runner = make_runner(character, len(rows), threads)
         score = runner.run(np.repeat(params[None], len(rows), axis=0), seconds, noise[rows]).score
         for key in results:
             results[key][rows] = getattr(score, key)

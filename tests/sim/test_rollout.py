@@ -4,21 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim2real.sim.character import make_runner
 from sim2real.sim.rollout import EpisodeRunner
 from sim2real.tasks.base import DIVERGED_FITNESS
 
 
 def _runner(character, n_sims: int, **kwargs) -> EpisodeRunner:
-    cfg = character.config
-    return EpisodeRunner(
-        character.scene,
-        character.controller,
-        character.task,
-        cfg.control_dt,
-        cfg.n_substeps,
-        n_sims,
-        **kwargs,
-    )
+    return make_runner(character, n_sims, **kwargs)
 
 
 def _params(character, n: int, seed: int = 0) -> np.ndarray:
