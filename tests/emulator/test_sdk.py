@@ -218,3 +218,25 @@ def test_broadcast_ping_answers_at_any_status_return_level(port, ph, level) -> N
     assert ph.write1ByteTxRx(port, 3, 68, level)[0] in (OK, sdk.COMM_RX_TIMEOUT)
     found, _ = ph.broadcastPing(port)
     assert 3 in found
+
+
+def test_fast_bulk_read(port, ph) -> None:
+    assert ph.write2ByteTxRx(port, 3, P_GAIN, 777) == (OK, 0)
+    read = sdk.GroupBulkRead(port, ph)
+    assert read.addParam(3, P_GAIN, 2) and read.addParam(4, 132, 4) and read.addParam(5, LED, 1)
+    assert read.fastBulkRead() == OK
+    assert read.getData(3, P_GAIN, 2) == 777
+    assert read.getData(4, 132, 4) == 2048
+    assert read.getData(5, LED, 1) == 0
+
+
+def test_indirect_addresses_gather_scattered_items(port, ph) -> None:
+    # Indirect Data 1..3 <- LED (65) and Present Temperature (146), Model Number low byte (0)
+    for n, address in enumerate((65, 146, 0)):
+        assert ph.write2ByteTxRx(port, 2, 168 + 2 * n, address)[1] in (0, p.DATA_RANGE_ERROR)
+    assert ph.write2ByteTxRx(port, 2, 172, 0)[1] == p.DATA_RANGE_ERROR  # RAM items only
+    assert ph.write1ByteTxRx(port, 2, LED, 1) == (OK, 0)
+    data, result, _ = ph.readTxRx(port, 2, 224, 2)
+    assert result == OK and list(data) == [1, 25]
+    assert ph.write1ByteTxRx(port, 2, 224, 0) == (OK, 0)  # writes go through too
+    assert ph.read1ByteTxRx(port, 2, LED) == (0, OK, 0)
