@@ -134,14 +134,18 @@ _REQUIRED = object()
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Controller type and hyper-parameters (the FDC's K and f)."""
+    """Controller type and hyper-parameters: the FDC's K and f, or the MLP's layers."""
 
     type: str
-    harmonics: int
-    frequency_hz: float
-    anneal_frequency: bool
-    frequency_range_hz: tuple[float, float]
-    init_amplitude: float
+    harmonics: int = 2
+    frequency_hz: float = 1.0
+    anneal_frequency: bool = False
+    frequency_range_hz: tuple[float, float] = (0.25, 4.0)
+    init_amplitude: float = 0.1
+    observations: tuple[str, ...] = ()
+    hidden: tuple[int, ...] = (4,)
+    weight_limit: float = 4.0
+    init_scale: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -200,7 +204,7 @@ class TaskConfig:
         return round(self.control_dt / self.sim_dt)
 
 
-STEP_GROUPS = ("offset", "amplitude", "phase", "frequency")
+STEP_GROUPS = ("offset", "amplitude", "phase", "frequency", "weight", "bias")
 
 
 def load_task(folder: Path) -> TaskConfig:
@@ -234,14 +238,36 @@ def load_task(folder: Path) -> TaskConfig:
     episode.finish()
 
     ctl = root.table("controller")
-    controller = ControllerConfig(
-        type=ctl.string("type"),
-        harmonics=ctl.integer("harmonics", 2, low=1),
-        frequency_hz=ctl.number("frequency_hz", 1.0, positive=True),
-        anneal_frequency=ctl.boolean("anneal_frequency", False),
-        frequency_range_hz=ctl.pair("frequency_range_hz", (0.25, 4.0)),
-        init_amplitude=ctl.number("init_amplitude", 0.1, low=0.0),
-    )
+    kind = ctl.string("type")
+    if kind == "mlp":
+        observations = ctl.data.pop("observations", None)
+        if (
+            not isinstance(observations, list)
+            or not observations
+            or not all(isinstance(o, str) for o in observations)
+        ):
+            raise ConfigError(f"{ctl.where('observations')}: expected a list of names")
+        hidden = ctl.data.pop("hidden", [4])
+        if not isinstance(hidden, list) or not all(
+            isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden
+        ):
+            raise ConfigError(f"{ctl.where('hidden')}: expected a list of layer sizes >= 1")
+        controller = ControllerConfig(
+            type=kind,
+            observations=tuple(observations),
+            hidden=tuple(hidden),
+            weight_limit=ctl.number("weight_limit", 4.0, positive=True),
+            init_scale=ctl.number("init_scale", 0.5, low=0.0),
+        )
+    else:
+        controller = ControllerConfig(
+            type=kind,
+            harmonics=ctl.integer("harmonics", 2, low=1),
+            frequency_hz=ctl.number("frequency_hz", 1.0, positive=True),
+            anneal_frequency=ctl.boolean("anneal_frequency", False),
+            frequency_range_hz=ctl.pair("frequency_range_hz", (0.25, 4.0)),
+            init_amplitude=ctl.number("init_amplitude", 0.1, low=0.0),
+        )
     ctl.finish()
 
     ann = root.table("anneal")

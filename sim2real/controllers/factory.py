@@ -7,9 +7,10 @@ import numpy as np
 from sim2real.config import ControllerConfig
 from sim2real.controllers.base import Controller
 from sim2real.controllers.fdc import FrequencyDomainController
+from sim2real.controllers.mlp import MLPController
 from sim2real.errors import ConfigError
 
-CONTROLLER_TYPES = ("fdc",)
+CONTROLLER_TYPES = ("fdc", "mlp")
 
 
 def make_controller(
@@ -25,6 +26,15 @@ def make_controller(
             anneal_frequency=config.anneal_frequency,
             frequency_range_hz=config.frequency_range_hz,
             init_amplitude=config.init_amplitude,
+        )
+    if config.type == "mlp":
+        return MLPController(
+            joint_names,
+            joint_range,
+            config.observations,
+            hidden=config.hidden,
+            weight_limit=config.weight_limit,
+            init_scale=config.init_scale,
         )
     raise ConfigError(
         f"unknown controller type {config.type!r}; valid types: {', '.join(CONTROLLER_TYPES)}"

@@ -1,5 +1,8 @@
 """Policy file -> ONNX graph, verified against the numpy controller before it is written.
 
+The MLP becomes ``observation (1, n_obs) -> targets (J,)``: MatMul, Add, Tanh per
+layer, then the scaling to the joint ranges.
+
 The FDC becomes a graph from time [s] (a 1-element double tensor) to targets
 [rad] in joint order::
 
@@ -25,6 +28,7 @@ import onnx
 from onnx import TensorProto, helper, numpy_helper
 
 from sim2real.controllers.fdc import FrequencyDomainController
+from sim2real.controllers.mlp import MLPController
 from sim2real.errors import ConfigError, Sim2RealError
 from sim2real.policy.controller import controller_from_policy
 from sim2real.policy.onnx_policy import METADATA_KEYS, SCHEMA_VERSION
@@ -79,12 +83,53 @@ def fdc_graph(controller: FrequencyDomainController, params: np.ndarray) -> onnx
     )
 
 
+def mlp_graph(controller: MLPController, params: np.ndarray) -> onnx.GraphProto:
+    """The MLP with ``params`` as a graph ``observation (1, n_obs) -> targets (J,)``."""
+    nodes, initializers = [], []
+    current = "observation"
+    for index, (weight, bias) in enumerate(controller.layers(params), start=1):
+        initializers += [
+            numpy_helper.from_array(weight[0].T.copy(), f"w{index}"),
+            numpy_helper.from_array(bias[0].copy(), f"b{index}"),
+        ]
+        nodes += [
+            helper.make_node("MatMul", [current, f"w{index}"], [f"z{index}"]),
+            helper.make_node("Add", [f"z{index}", f"b{index}"], [f"a{index}"]),
+            helper.make_node("Tanh", [f"a{index}"], [f"h{index}"]),
+        ]
+        current = f"h{index}"
+    n_joints = len(controller.joint_names)
+    initializers += [
+        numpy_helper.from_array(controller.half_range.copy(), "half_range"),
+        numpy_helper.from_array(controller.center.copy(), "center"),
+        numpy_helper.from_array(np.array([n_joints], dtype=np.int64), "out_shape"),
+    ]
+    nodes += [
+        helper.make_node("Mul", [current, "half_range"], ["scaled"]),
+        helper.make_node("Add", ["scaled", "center"], ["targets_2d"]),
+        helper.make_node("Reshape", ["targets_2d", "out_shape"], ["targets"]),
+    ]
+    n_obs = len(controller.observation_names)
+    return helper.make_graph(
+        nodes,
+        "mlp",
+        [helper.make_tensor_value_info("observation", TensorProto.DOUBLE, [1, n_obs])],
+        [helper.make_tensor_value_info("targets", TensorProto.DOUBLE, [n_joints])],
+        initializers,
+    )
+
+
 def policy_to_onnx(policy: PolicyFile, policy_sha256: str) -> onnx.ModelProto:
     """The ONNX model of a policy file, with its metadata."""
     controller, params = controller_from_policy(policy)
-    if not isinstance(controller, FrequencyDomainController):
-        raise ConfigError(f"no ONNX export for {policy.controller_type!r} controllers yet")
-    graph = fdc_graph(controller, params)
+    if isinstance(controller, FrequencyDomainController):
+        graph = fdc_graph(controller, params)
+        observation_names: list[str] = []
+    elif isinstance(controller, MLPController):
+        graph = mlp_graph(controller, params)
+        observation_names = list(controller.observation_names)
+    else:
+        raise ConfigError(f"no ONNX export for {policy.controller_type!r} controllers")
     model = helper.make_model(
         graph, opset_imports=[helper.make_opsetid("", OPSET)], producer_name="sim2real"
     )
@@ -93,7 +138,7 @@ def policy_to_onnx(policy: PolicyFile, policy_sha256: str) -> onnx.ModelProto:
         "schema_version": str(SCHEMA_VERSION),
         "character": policy.character,
         "joint_names": json.dumps(list(policy.joint_names)),
-        "observation_names": json.dumps([]),
+        "observation_names": json.dumps(observation_names),
         "control_dt": repr(policy.control_dt),
         "model_sha256": policy.model_sha256,
         "policy_sha256": policy_sha256,
@@ -106,11 +151,18 @@ def policy_to_onnx(policy: PolicyFile, policy_sha256: str) -> onnx.ModelProto:
 
 
 def verify(model: onnx.ModelProto, policy: PolicyFile, seconds: float = 20.0) -> float:
-    """Max |onnxruntime - numpy| [rad] over ``seconds`` of control steps."""
+    """Max |onnxruntime - numpy| [rad]: over ``seconds`` of control steps for the FDC, over
+    1000 observations drawn from a fixed seed for the MLP."""
     import onnxruntime as ort
 
     controller, params = controller_from_policy(policy)
     session = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
+    if isinstance(controller, MLPController):
+        rng = np.random.default_rng(0)
+        obs = rng.uniform(-3.0, 3.0, size=(1000, len(controller.observation_names)))
+        expected = controller.targets(np.repeat(params[None], len(obs), axis=0), obs, None)
+        got = np.stack([session.run(None, {"observation": o[None]})[0] for o in obs])
+        return float(np.max(np.abs(got - expected)))
     times = np.arange(round(seconds / policy.control_dt)) * policy.control_dt
     expected = controller.trajectory(params[None], times)[0]
     got = np.stack([session.run(None, {"time": np.array([t])})[0] for t in times])
