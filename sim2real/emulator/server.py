@@ -109,7 +109,14 @@ class Emulator:
         self._thread: threading.Thread | None = None
         self.unplugged = False
         self.error: BaseException | None = None
-        self.stats = {"packets": 0, "replies_sent": 0, "dropped": 0, "corrupted": 0}
+        self.stats: dict[str, Any] = {
+            "packets": 0,
+            "replies_sent": 0,
+            "dropped": 0,
+            "corrupted": 0,
+            "max_loop_gap_s": 0.0,
+            "loop_gaps_over_20ms": 0,
+        }
 
     # --- lifetime ---------------------------------------------------------------------
 
@@ -156,8 +163,15 @@ class Emulator:
 
     def serve_forever(self) -> None:
         """Serve until ``stop()`` or an unplug."""
+        last_iteration = self.now()
         while not self._stop.is_set():
             now = self.now()
+            gap = now - last_iteration
+            last_iteration = now
+            if gap > self.stats["max_loop_gap_s"]:
+                self.stats["max_loop_gap_s"] = gap
+            if gap > 0.02:
+                self.stats["loop_gaps_over_20ms"] += 1
             if self.faults.unplug_at is not None and now >= self.faults.unplug_at:
                 self.unplugged = True
                 self.close()
