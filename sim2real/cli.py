@@ -118,6 +118,12 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         default=0,
         help="MuJoCo worker threads (default 0: all CPUs)",
     )
+    parser.add_argument(
+        "--save-every",
+        type=_positive_int,
+        default=500,
+        help="iterations between checkpoints (policy.json, checkpoint.json)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -137,7 +143,17 @@ def build_parser() -> argparse.ArgumentParser:
         "(section 5). Writes DIR/policy.json (best so far, refreshed as it goes), "
         "DIR/anneal.csv and DIR/anneal.png.",
     )
-    anneal.add_argument("character", help="a bundled character (spider) or a model folder")
+    anneal.add_argument(
+        "character", nargs="?", default=None, help="a bundled character (spider) or a model folder"
+    )
+    anneal.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="continue the run in DIR from its checkpoint (its character and "
+        "settings come from there)",
+    )
     _add_anneal_flags(anneal)
 
     evaluate = sub.add_parser(
@@ -204,10 +220,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from sim2real.anneal.run import AnnealSettings, prepare_out_dir, run_anneal
+    from sim2real.anneal.run import AnnealSettings, prepare_out_dir, resume_anneal, run_anneal
     from sim2real.characters import character_dir
     from sim2real.sim.terrain import check_terrain
 
+    if args.resume is not None:
+        if args.character is not None:
+            raise ConfigError(
+                f"--resume takes the character and settings from DIR; drop {args.character!r}"
+            )
+        _print_run(resume_anneal(args.resume, progress=not args.quiet))
+        return 0
+    if args.character is None:
+        raise ConfigError("name a character (e.g. `sim2real anneal spider`) or --resume DIR")
     character_dir(args.character)
     check_terrain(args.terrain)
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
@@ -227,6 +252,7 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         fitness_scale=args.fitness_scale,
         candidates=args.candidates,
         threads=args.threads,
+        save_every=args.save_every,
         command=shlex.join(["sim2real", *argv]),
     )
     _print_run(run_anneal(settings, progress=not args.quiet))

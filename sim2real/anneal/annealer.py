@@ -26,6 +26,7 @@ Usage::
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -186,6 +187,39 @@ class Annealer:
                 reasons["t_final"] = self.schedule.t_final
             return reasons
         return {}
+
+    def state(self) -> dict[str, Any]:
+        """Everything needed to continue the chain, as JSON-safe data.
+
+        The random numbers need no state of their own: iteration i always draws from
+        ``default_rng([seed, i])``, so the position in the schedule is the RNG state.
+        """
+        if self._pending:
+            raise RuntimeError("cannot save an annealer between ask() and tell()")
+        return {
+            "seed": self.seed,
+            "iteration": self.iteration,
+            "evaluations": self.evaluations,
+            "started": self.started,
+            "max_iterations": self.max_iterations,
+            "x": self.x.tolist(),
+            "f": self.f,
+            "xbest": self.xbest.tolist(),
+            "fbest": self.fbest,
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Continue from ``state()`` (same space, schedule and seed)."""
+        if int(state["seed"]) != self.seed or int(state["max_iterations"]) != self.max_iterations:
+            raise ValueError("the checkpoint belongs to another seed or schedule")
+        self.iteration = int(state["iteration"])
+        self.evaluations = int(state["evaluations"])
+        self.started = bool(state["started"])
+        self.x = np.asarray(state["x"], dtype=np.float64)
+        self.f = float(state["f"])
+        self.xbest = np.asarray(state["xbest"], dtype=np.float64)
+        self.fbest = float(state["fbest"])
+        self._pending = 0
 
     def result(self) -> AnnealResult:
         return AnnealResult(

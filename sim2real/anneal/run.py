@@ -8,6 +8,8 @@ annealer, then loops ask -> simulate -> tell, with a progress bar. It writes int
   best_fitness, accepted, candidate_fitness), flushed as it goes;
 - ``policy.json``: the best parameters so far, rewritten atomically every
   ``save_every`` iterations and at the end;
+- ``checkpoint.json``: with it, ``sim2real anneal --resume DIR`` continues the run
+  and ends exactly where an uninterrupted one would;
 - ``anneal.png``: fitness and temperature against iteration (paper, Figure 3),
   when matplotlib is installed (``pip install 'sim2real[viz]'``).
 """
@@ -18,7 +20,7 @@ import csv
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +28,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sim2real.anneal.annealer import Annealer, AnnealResult, LogRow
+from sim2real.anneal.checkpoint import load_checkpoint, save_checkpoint
 from sim2real.anneal.schedule import Schedule
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import save_policy
@@ -68,7 +71,6 @@ class AnnealSettings:
     threads: int = 0
     save_every: int = 500
     command: str = ""
-    overrides: dict[str, Any] = field(default_factory=dict)
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:
@@ -145,8 +147,23 @@ class RunSummary:
     out: Path
 
 
-def run_anneal(settings: AnnealSettings, progress: bool = True) -> RunSummary:
-    """Anneal ``settings.character`` and write the run's files into ``settings.out``."""
+def resume_anneal(run_dir: Path, progress: bool = True) -> RunSummary:
+    """Continue the run in ``run_dir`` from its checkpoint (settings come from there)."""
+    settings, state, counters = load_checkpoint(run_dir, AnnealSettings)
+    settings = replace(settings, out=Path(run_dir))
+    return run_anneal(settings, progress, resume=(state, counters))
+
+
+def run_anneal(
+    settings: AnnealSettings,
+    progress: bool = True,
+    resume: tuple[dict[str, Any], dict[str, Any]] | None = None,
+) -> RunSummary:
+    """Anneal ``settings.character`` and write the run's files into ``settings.out``.
+
+    Args:
+        resume: (annealer state, counters) of a checkpoint to continue from.
+    """
     character = load_character(settings.character, settings.terrain, settings.terrain_seed)
     schedule = make_schedule(character, settings)
     seconds = settings.episode_seconds or character.config.episode_seconds
@@ -173,19 +190,35 @@ def run_anneal(settings: AnnealSettings, progress: bool = True) -> RunSummary:
     }
     out = Path(settings.out)
     started = time.monotonic()
-    diverged = 0
+    diverged, initial_fitness, wall_before = 0, float("nan"), 0.0
+    csv_rows = 0
+    if resume is not None:
+        state, counters = resume
+        annealer.restore(state)
+        diverged = int(counters["diverged"])
+        initial_fitness = float(counters["initial_fitness"])
+        wall_before = float(counters["wall_seconds"])
+        csv_rows = int(counters["csv_rows"])
 
     def checkpoint() -> None:
         result = annealer.result()
+        wall = round(wall_before + time.monotonic() - started, 1)
         progress_so_far = {
             "iterations_done": result.iterations,
             "best_fitness": result.fbest,
             "evaluations": result.evaluations,
             "diverged_episodes": diverged,
-            "wall_seconds": round(time.monotonic() - started, 1),
+            "wall_seconds": wall,
         }
         policy = make_policy(character, result.xbest, {**provenance, **progress_so_far})
         save_policy(policy, out / "policy.json")
+        counters = {
+            "diverged": diverged,
+            "initial_fitness": initial_fitness,
+            "wall_seconds": wall,
+            "csv_rows": annealer.iteration + 1,
+        }
+        save_checkpoint(out, settings, annealer.state(), counters)
 
     bar = tqdm(
         total=annealer.max_iterations,
@@ -196,11 +229,12 @@ def run_anneal(settings: AnnealSettings, progress: bool = True) -> RunSummary:
         dynamic_ncols=True,
         mininterval=1.0,
     )
-    initial_fitness = float("nan")
-    with open(out / "anneal.csv", "w", newline="", encoding="utf-8") as handle:
+    bar.update(annealer.iteration)
+    with _open_log(out / "anneal.csv", csv_rows) as handle:
         writer = csv.writer(handle)
-        writer.writerow(CSV_COLUMNS)
-        last_saved = 0
+        if resume is None:
+            writer.writerow(CSV_COLUMNS)
+        last_saved = annealer.iteration
         while not annealer.stop():
             episodes = runner.run(annealer.ask(n_candidates), seconds)
             diverged += int(episodes.score.diverged.sum())
@@ -231,6 +265,18 @@ def run_anneal(settings: AnnealSettings, progress: bool = True) -> RunSummary:
         wall_seconds=time.monotonic() - started,
         out=out,
     )
+
+
+def _open_log(path: Path, keep_rows: int) -> Any:
+    """anneal.csv for writing: new, or (resuming) cut back to its header + ``keep_rows``."""
+    if keep_rows == 0:
+        return open(path, "w", newline="", encoding="utf-8")
+    with open(path, "rb+") as raw:
+        for _ in range(keep_rows + 1):  # the header, then the rows the checkpoint covers
+            if not raw.readline():
+                raise ConfigError(f"{path}: shorter than its checkpoint; the run cannot resume")
+        raw.truncate(raw.tell())
+    return open(path, "a", newline="", encoding="utf-8")
 
 
 def _try_plot(out: Path) -> None:
