@@ -21,9 +21,24 @@ def emulator(rig):
     assert emu.error is None, emu.error
 
 
+class PatientPortHandler(sdk.PortHandler):
+    """The SDK's PortHandler with a 200 ms latency allowance instead of 16 ms.
+
+    The emulator runs in a thread of the test process, which a loaded shared machine
+    can pause for longer than the SDK's ~34 ms packet timeout; these tests check what
+    the servos answer, not how fast, so they wait longer rather than fail.
+    """
+
+    LATENCY_MS = 200.0
+
+    def setPacketTimeout(self, packet_length):
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = self.tx_time_per_byte * packet_length + 2 * self.LATENCY_MS + 2.0
+
+
 @pytest.fixture()
 def port(emulator):
-    handler = sdk.PortHandler(emulator.path)
+    handler = PatientPortHandler(emulator.path)
     assert handler.openPort() and handler.setBaudRate(1_000_000)
     yield handler
     handler.closePort()
