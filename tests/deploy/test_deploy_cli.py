@@ -11,24 +11,8 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 from sim2real.cli import main
 from sim2real.emulator.server import Emulator, Faults
-from sim2real.hal.rig import default_rig_path, load_rig
-from sim2real.policy.onnx_export import export_policy
-
-
-@pytest.fixture(scope="module")
-def onnx_path(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("onnx") / "spider.onnx"
-    export_policy(Path("models/spider/policy.json"), out)
-    return out
-
-
-@pytest.fixture(scope="module")
-def rig():
-    return load_rig(default_rig_path())
 
 
 def _deploy(onnx_path: Path, *args: str) -> subprocess.Popen:

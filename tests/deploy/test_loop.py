@@ -14,21 +14,7 @@ from sim2real.deploy.loop import DeployLoop
 from sim2real.deploy.telemetry import TelemetryWriter
 from sim2real.errors import PolicyMismatchError
 from sim2real.hal.mock import ManualClock, MockBus
-from sim2real.hal.rig import default_rig_path, load_rig
-from sim2real.policy.onnx_export import export_policy
 from sim2real.policy.onnx_policy import OnnxPolicy
-
-
-@pytest.fixture(scope="module")
-def onnx_path(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("onnx") / "spider.onnx"
-    export_policy(Path("models/spider/policy.json"), out)
-    return out
-
-
-@pytest.fixture(scope="module")
-def rig():
-    return load_rig(default_rig_path())
 
 
 class Timeline:
