@@ -363,8 +363,8 @@ def _dry_run(onnx_path: Path, log: Path) -> dict:
     from sim2real.deploy.telemetry import TelemetryWriter
     from sim2real.emulator.process import EmulatorProcess
     from sim2real.hal.dynamixel import DynamixelBus
-    from sim2real.hal.rig import default_rig_path, load_rig
     from sim2real.policy.onnx_policy import OnnxPolicy
+    from sim2real.rig import default_rig_path, load_rig
 
     rig = load_rig(default_rig_path())
     policy = OnnxPolicy(onnx_path)

@@ -83,8 +83,8 @@ def run_export(args: argparse.Namespace) -> int:
 def run_deploy(args: argparse.Namespace) -> int:
     from sim2real.deploy.loop import DeployLoop
     from sim2real.deploy.telemetry import TelemetryWriter
-    from sim2real.hal.rig import default_rig_path, load_rig
     from sim2real.policy.onnx_policy import OnnxPolicy
+    from sim2real.rig import default_rig_path, load_rig
 
     if args.physics and not args.emulator:
         raise ConfigError("--physics needs --emulator")

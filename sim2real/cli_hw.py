@@ -19,7 +19,7 @@ from typing import Any
 
 from sim2real.errors import BusError, ConfigError
 from sim2real.hal.bus import RegisterBus, ServoHealth, describe
-from sim2real.hal.rig import RigConfig, bare_rig, default_rig_path, load_rig, rig_to_toml
+from sim2real.rig import RigConfig, bare_rig, default_rig_path, load_rig, rig_to_toml
 from sim2real.servos.models import (
     BAUD_RATES,
     XL430_W250,

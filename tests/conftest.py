@@ -1,4 +1,4 @@
-"""Shared fixtures: the bundled spider, a copy of its model folder to break, the CLI."""
+"""Shared fixtures: the bundled spider and its rig, a copy of its model folder to break."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from sim2real.characters import character_dir
+from sim2real.rig import RigConfig, default_rig_path, load_rig
 from sim2real.sim.character import Character, load_character
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -17,6 +18,12 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 def spider() -> Character:
     """The bundled spider on flat ground."""
     return load_character("spider")
+
+
+@pytest.fixture(scope="session")
+def rig() -> RigConfig:
+    """The bundled spider rig (hardware/spider_rig.toml)."""
+    return load_rig(default_rig_path())
 
 
 @pytest.fixture()

@@ -10,7 +10,7 @@ import pytest
 from sim2real import cli_hw
 from sim2real.cli import main
 from sim2real.hal.mock import ManualClock, MockBus
-from sim2real.hal.rig import load_rig
+from sim2real.rig import load_rig
 
 
 def _json(capsys) -> dict:

@@ -40,8 +40,8 @@ from sim2real.deploy.safety import SafetyFilter, ramp
 from sim2real.deploy.telemetry import TelemetryWriter
 from sim2real.errors import BusError, PolicyMismatchError, SafetyLimitExceeded, ServoFault
 from sim2real.hal.bus import RegisterBus, ServoHealth, describe
-from sim2real.hal.rig import RigConfig
 from sim2real.policy.onnx_policy import OnnxPolicy
+from sim2real.rig import RigConfig
 
 
 @dataclass

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from sim2real.emulator.chain import VirtualChain
-from sim2real.hal.rig import RigConfig
+from sim2real.rig import RigConfig
 from sim2real.sim.character import load_character
 from sim2real.tasks.base import heading
 

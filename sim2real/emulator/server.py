@@ -31,7 +31,7 @@ from typing import Any
 
 from sim2real.emulator import protocol as p
 from sim2real.emulator.chain import Reply, VirtualChain
-from sim2real.hal.rig import RigConfig
+from sim2real.rig import RigConfig
 from sim2real.servos.device import OVERLOAD_BIT, ServoDevice
 
 #: a partial packet is dropped after the line has been idle this long [s]

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from sim2real.errors import BusError, SafetyLimitExceeded, ServoFault
-from sim2real.hal.rig import RigConfig, RigJoint
+from sim2real.rig import RigConfig, RigJoint
 from sim2real.servos.control_table import Register
 from sim2real.servos.models import POSITION_MODE, decode_hardware_error, servo_model_by_number
 

@@ -20,7 +20,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from sim2real.hal.bus import RegisterBus, TransferError
-from sim2real.hal.rig import RigJoint
+from sim2real.rig import RigJoint
 from sim2real.servos.device import OVERLOAD_BIT, ServoDevice
 from sim2real.servos.models import servo_model
 

@@ -1,4 +1,4 @@
-"""Fixtures of the deploy tests: the shipped spider policy as ONNX, the bundled rig."""
+"""Fixtures of the deploy tests: the shipped spider policy as ONNX."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from sim2real.hal.rig import default_rig_path, load_rig
 from sim2real.policy.onnx_export import export_policy
 
 
@@ -15,8 +14,3 @@ def onnx_path(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("onnx") / "spider.onnx"
     export_policy(Path("models/spider/policy.json"), out)
     return out
-
-
-@pytest.fixture(scope="session")
-def rig():
-    return load_rig(default_rig_path())

@@ -6,12 +6,6 @@ import dynamixel_sdk as sdk
 import pytest
 
 from sim2real.emulator.server import Emulator
-from sim2real.hal.rig import default_rig_path, load_rig
-
-
-@pytest.fixture(scope="session")
-def rig():
-    return load_rig(default_rig_path())
 
 
 @pytest.fixture()

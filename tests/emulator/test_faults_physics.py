@@ -13,7 +13,7 @@ from sim2real.emulator.process import EmulatorProcess
 from sim2real.emulator.server import Emulator, Faults
 from sim2real.errors import BusError
 from sim2real.hal.dynamixel import DynamixelBus
-from sim2real.hal.rig import default_rig_path
+from sim2real.rig import default_rig_path
 
 
 def _bus(rig, emu) -> DynamixelBus:

@@ -5,12 +5,7 @@ from __future__ import annotations
 import pytest
 
 from sim2real.hal.mock import ManualClock, MockBus
-from sim2real.hal.rig import RigConfig, default_rig_path, load_rig
-
-
-@pytest.fixture(scope="session")
-def rig() -> RigConfig:
-    return load_rig(default_rig_path())
+from sim2real.rig import RigConfig
 
 
 @pytest.fixture()

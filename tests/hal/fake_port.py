@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from sim2real.emulator import protocol as p
 from sim2real.hal.mock import MockServo
-from sim2real.hal.rig import RigConfig
+from sim2real.rig import RigConfig
 
 
 class FakeChain:

@@ -10,7 +10,7 @@ import pytest
 from sim2real.characters import actuated_joints
 from sim2real.cli import main
 from sim2real.errors import ConfigError
-from sim2real.hal.rig import default_rig_path, load_rig, rig_to_toml
+from sim2real.rig import default_rig_path, load_rig, rig_to_toml
 
 RIG_TEXT = default_rig_path().read_text()
 

@@ -1,5 +1,9 @@
 """Rig files (TOML): which servo drives which joint, and how the bus is set up.
 
+Configuration data read by both sides of the bridge: the host (``sim2real.hal``,
+``sim2real.deploy``) and the virtual chain (``sim2real.emulator``), so it lives
+beside ``config.py`` rather than inside either.
+
 A rig file has a ``[rig]`` table (port, baud, protocol, servo model, control
 rate, supply voltage, watchdog), a ``[gains]`` table (register values written by
 ``configure``), a ``[health]`` table (what ``check`` accepts) and one
@@ -16,11 +20,11 @@ from pathlib import Path
 from sim2real.characters import actuated_joints
 from sim2real.config import TomlTable, read_toml
 from sim2real.errors import ConfigError
-from sim2real.hal.calibration import JointCalibration
+from sim2real.servos.calibration import JointCalibration
 from sim2real.servos.models import BAUD_RATES, SERVO_MODELS, ServoModel
 
 MAX_ID = 252
-_PACKAGE_DIR = Path(__file__).resolve().parent.parent
+_PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 def default_rig_path() -> Path:

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sim2real.hal.calibration import JointCalibration, wrap_ticks
+from sim2real.servos.calibration import JointCalibration, wrap_ticks
 
 TICK = 2 * math.pi / 4096
 
