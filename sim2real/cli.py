@@ -206,6 +206,39 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=_non_negative_int, default=7, help="seed (default 7)")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    play = sub.add_parser(
+        "play",
+        help="play a policy back in the viewer (drag the character with the mouse) or to MP4",
+        description="Real-time playback with the controller in the loop. In the viewer: "
+        "double-click a body, then Ctrl + right-drag to push it or Ctrl + left-drag to turn "
+        "it; Backspace resets, P pauses, T changes terrain, N draws a new terrain seed. "
+        "--record renders offscreen instead (no display needed; set MUJOCO_GL=egl).",
+    )
+    play.add_argument("policy", type=Path, help="a policy.json")
+    play.add_argument("--terrain", default="flat", help="flat, rough or obstacles")
+    play.add_argument("--seed", type=_non_negative_int, default=0, help="terrain seed (0)")
+    play.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="OUT.mp4",
+        help="write an MP4 instead of opening a window",
+    )
+    play.add_argument(
+        "--seconds",
+        type=_positive_float,
+        default=None,
+        help="length of the recording (default 10 s) or of the viewer session",
+    )
+    play.add_argument(
+        "--size",
+        type=_positive_int,
+        nargs=2,
+        default=(640, 480),
+        metavar=("W", "H"),
+        help="video size in pixels (640 480)",
+    )
+
     plot = sub.add_parser("plot", help="(re)draw DIR/anneal.png from DIR/anneal.csv")
     plot.add_argument("run_dir", type=Path, help="a run directory")
 
@@ -379,6 +412,59 @@ def _dry_run(onnx_path: Path, log: Path) -> dict:
     return report.summary()
 
 
+def _play(args: argparse.Namespace) -> int:
+    if args.record is not None and not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen, before mujoco is imported
+    from sim2real.viz.playback import Playback
+
+    if (
+        args.record is not None
+        and args.record.exists() is False
+        and not (args.record.parent.exists())
+    ):
+        raise ConfigError(f"--record {args.record}: folder {args.record.parent} does not exist")
+    playback = Playback(args.policy, args.terrain, args.seed)
+    if args.record is not None:
+        seconds = args.seconds or 10.0
+        try:
+            from tqdm import tqdm
+        except ImportError:  # pragma: no cover - tqdm is a dependency
+            tqdm = None
+        bar = (
+            tqdm(
+                total=round(seconds / playback.character.config.control_dt),
+                unit="frame",
+                desc="render",
+                file=sys.stderr,
+                mininterval=1.0,
+            )
+            if tqdm
+            else None
+        )
+        try:
+            frames = playback.record(
+                args.record,
+                seconds,
+                *args.size,
+                progress=(lambda k, n: bar.update(1)) if bar else None,
+            )
+        except ImportError as exc:
+            raise ConfigError("video needs the viz extra: pip install 'sim2real[viz]'") from exc
+        finally:
+            if bar:
+                bar.close()
+        length = frames * playback.character.config.control_dt
+        print(f"wrote {args.record}: {frames} frames, {length:g} s")
+        return 0
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise ConfigError(
+            "no display for the viewer; use --record OUT.mp4 (with MUJOCO_GL=egl), "
+            "or run under Xvfb: xvfb-run sim2real play ..."
+        )
+    playback.view(args.seconds)
+    return 0
+
+
 def _plot(args: argparse.Namespace) -> int:
     try:
         from sim2real.viz.plots import plot_anneal
@@ -415,6 +501,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _demo(args)
         if args.command == "plot":
             return _plot(args)
+        if args.command == "play":
+            return _play(args)
         if args.command == "characters":
             return _characters()
         if args.command == "export":

@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
+# headless test machines render offscreen through EGL (set before mujoco is imported)
+if not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
 import shutil
 from pathlib import Path
 

@@ -1,0 +1,85 @@
+"""Playback: MP4 offscreen, the viewer under Xvfb, the viewer's keys."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim2real.cli import main
+from sim2real.viz.playback import KEY_BACKSPACE, KEY_N, KEY_P, KEY_T, Playback
+
+SHIPPED = Path("models/spider/policy.json")
+
+
+def test_record_writes_a_playable_mp4_of_the_walk(tmp_path: Path) -> None:
+    import imageio.v2 as imageio
+
+    out = tmp_path / "spider.mp4"
+    assert (
+        main(["play", str(SHIPPED), "--record", str(out), "--seconds", "1", "--size", "160", "128"])
+        == 0
+    )
+    reader = imageio.get_reader(str(out))
+    assert reader.get_meta_data()["fps"] == 50
+    frames = [reader.get_data(i) for i in range(reader.count_frames())]
+    assert len(frames) == 50 and frames[0].shape[:2] == (128, 160)
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 1.0  # it moves
+
+
+def test_record_needs_an_mp4_name(tmp_path: Path) -> None:
+    assert main(["play", str(SHIPPED), "--record", str(tmp_path / "x.gif")]) == 2
+
+
+def test_viewer_without_a_display_is_a_usage_error(monkeypatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["play", str(SHIPPED)]) == 2
+
+
+def test_keys_reset_pause_and_change_terrain() -> None:
+    playback = Playback(SHIPPED)
+    for _ in range(20):
+        playback.control_step()
+    moved = playback.data.qpos[:2].copy()
+    playback.handle_key(KEY_BACKSPACE)
+    playback.apply_request()
+    assert playback.policy_time == 0.0 and not np.allclose(playback.data.qpos[:2], moved)
+    playback.handle_key(KEY_P)
+    assert playback.paused
+    playback.handle_key(KEY_T)
+    playback.apply_request()
+    assert playback.terrain == "rough" and playback.model.ngeom > 100
+    playback.handle_key(KEY_N)
+    playback.apply_request()
+    assert playback.seed == 1
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian's xvfb)")
+def test_the_viewer_opens_under_xvfb() -> None:
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    result = subprocess.run(
+        [
+            "xvfb-run",
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            sys.executable,
+            "-m",
+            "sim2real",
+            "play",
+            str(SHIPPED),
+            "--seconds",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr
