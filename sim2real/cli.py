@@ -119,6 +119,20 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         help="MuJoCo worker threads (default 0: all CPUs)",
     )
     parser.add_argument(
+        "--live",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="headless visual annealing: refresh DIR/anneal.png and a 2 s clip of the current "
+        "best, DIR/best.mp4, every --live-every iterations",
+    )
+    parser.add_argument(
+        "--live-every",
+        type=_positive_int,
+        default=500,
+        help="iterations between --live refreshes (500)",
+    )
+    parser.add_argument(
         "--save-every",
         type=_positive_int,
         default=500,
@@ -253,6 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    if args.live is not None and not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "egl")  # clips render offscreen: before mujoco loads
     from sim2real.anneal.run import AnnealSettings, prepare_out_dir, resume_anneal, run_anneal
     from sim2real.characters import character_dir
     from sim2real.sim.terrain import check_terrain
@@ -286,6 +302,8 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         candidates=args.candidates,
         threads=args.threads,
         save_every=args.save_every,
+        live_dir=args.live,
+        live_every=args.live_every,
         command=shlex.join(["sim2real", *argv]),
     )
     _print_run(run_anneal(settings, progress=not args.quiet))

@@ -53,6 +53,8 @@ class AnnealSettings:
             result does not depend on it.
         threads: MuJoCo worker threads (0: all CPUs).
         save_every: iterations between policy.json checkpoints.
+        live_dir: where to refresh anneal.png and a 2 s clip of the current best
+            (best.mp4, with best_policy.json) every ``live_every`` iterations.
     """
 
     character: str
@@ -71,6 +73,8 @@ class AnnealSettings:
     threads: int = 0
     save_every: int = 500
     command: str = ""
+    live_dir: Path | None = None
+    live_every: int = 500
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:
@@ -234,7 +238,7 @@ def run_anneal(
         writer = csv.writer(handle)
         if resume is None:
             writer.writerow(CSV_COLUMNS)
-        last_saved = annealer.iteration
+        last_saved = last_live = annealer.iteration
         while not annealer.stop():
             episodes = runner.run(annealer.ask(n_candidates), seconds)
             diverged += int(episodes.score.diverged.sum())
@@ -255,7 +259,32 @@ def run_anneal(
             if done - last_saved >= settings.save_every:
                 checkpoint()
                 last_saved = done
+            if settings.live_dir is not None and done - last_live >= settings.live_every:
+                _write_live(
+                    settings.live_dir,
+                    out,
+                    make_policy(
+                        character,
+                        annealer.xbest,
+                        {**provenance, "iterations_done": done, "best_fitness": annealer.fbest},
+                    ),
+                )
+                last_live = done
     bar.close()
+    if settings.live_dir is not None and last_live != annealer.iteration:
+        _write_live(
+            settings.live_dir,
+            out,
+            make_policy(
+                character,
+                annealer.xbest,
+                {
+                    **provenance,
+                    "iterations_done": annealer.iteration,
+                    "best_fitness": annealer.fbest,
+                },
+            ),
+        )
     checkpoint()
     _try_plot(out)
     return RunSummary(
@@ -277,6 +306,24 @@ def _open_log(path: Path, keep_rows: int) -> Any:
                 raise ConfigError(f"{path}: shorter than its checkpoint; the run cannot resume")
         raw.truncate(raw.tell())
     return open(path, "a", newline="", encoding="utf-8")
+
+
+def _write_live(live_dir: Path, out: Path, policy: Any) -> None:
+    """Refresh live_dir/anneal.png and best.mp4 (2 s of the best so far, offscreen)."""
+    live_dir = Path(live_dir)
+    live_dir.mkdir(parents=True, exist_ok=True)
+    save_policy(policy, live_dir / "best_policy.json")
+    try:
+        from sim2real.viz.playback import Playback
+        from sim2real.viz.plots import plot_anneal
+    except ImportError:
+        print("--live needs the viz extra: pip install 'sim2real[viz]'", file=sys.stderr)
+        return
+    plot_anneal(out / "anneal.csv", live_dir / "anneal.png")
+    clip = live_dir / "best.mp4"
+    partial = live_dir / ".best.partial.mp4"
+    Playback(live_dir / "best_policy.json").record(partial, 2.0, 320, 240)
+    partial.replace(clip)  # a viewer never sees a half-written clip
 
 
 def _try_plot(out: Path) -> None:

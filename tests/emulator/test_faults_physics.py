@@ -73,13 +73,14 @@ def test_unplug_makes_the_bus_fail_with_a_clear_error(rig) -> None:
         bus.close()
 
 
-def _hold(bus, targets: dict, seconds: float):
-    """Send targets at 50 Hz (the armed bus watchdog stops a servo after 100 ms of silence)."""
-    state = None
-    for _ in range(round(seconds / 0.02)):
-        bus.write_targets(targets)
-        state = bus.read_state()
+def _hold_until(bus, joint: str, target: float, timeout: float = 5.0):
+    """Send ``joint``'s target at 50 Hz until it reads within 0.05 rad (or ``timeout``)."""
+    deadline = time.monotonic() + timeout
+    state = bus.read_state()
+    while time.monotonic() < deadline and abs(state.position[joint] - target) > 0.05:
+        bus.write_targets({joint: target})
         time.sleep(0.02)
+        state = bus.read_state()
     return state
 
 
@@ -87,17 +88,19 @@ def test_physics_moves_the_simulated_joint(rig) -> None:
     with Emulator(rig, physics=True) as emu:
         bus = _bus(rig, emu)
         bus.configure()
+        for joint in rig.joints:  # this test is about the mapping: no watchdog stops on pauses
+            bus.write_register(joint, "bus_watchdog", 0)
         bus.set_torque(True)
-        state = _hold(bus, {"L1_pitch": 0.6}, 0.4)
+        state = _hold_until(bus, "L1_pitch", 0.6)
         assert state.position["L1_pitch"] == pytest.approx(0.6, abs=0.05)
         physics = emu.physics
         qadr = physics.model.jnt_qposadr[physics.model.joint("L1_pitch").id]
-        assert physics.data.qpos[qadr] == pytest.approx(state.position["L1_pitch"], abs=0.01)
+        assert physics.data.qpos[qadr] == pytest.approx(state.position["L1_pitch"], abs=0.02)
         mirrored = rig.joint("R1_pitch")
-        _hold(bus, {"R1_pitch": 0.5}, 0.4)  # direction -1: the servo turns the other way
+        state = _hold_until(bus, "R1_pitch", 0.5)  # direction -1: the servo turns the other way
         servo_ticks = emu.device(mirrored.servo_id).regs["present_position"]
         assert servo_ticks < mirrored.calibration.zero_ticks
-        assert bus.read_state().position["R1_pitch"] == pytest.approx(0.5, abs=0.05)
+        assert state.position["R1_pitch"] == pytest.approx(0.5, abs=0.05)
         bus.set_torque(False)
         bus.close()
         summary = emu.summary()

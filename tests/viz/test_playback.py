@@ -83,3 +83,33 @@ def test_the_viewer_opens_under_xvfb() -> None:
         env=env,
     )
     assert result.returncode == 0, result.stderr
+
+
+def test_live_annealing_refreshes_the_plot_and_a_clip(tmp_path: Path) -> None:
+    import imageio.v2 as imageio
+
+    live = tmp_path / "live"
+    assert (
+        main(
+            [
+                "anneal",
+                "spider",
+                "--iterations",
+                "10",
+                "--episode-seconds",
+                "0.5",
+                "--live",
+                str(live),
+                "--live-every",
+                "10",
+                "--out",
+                str(tmp_path / "run"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert (live / "anneal.png").stat().st_size > 1000
+    reader = imageio.get_reader(str(live / "best.mp4"))
+    assert reader.count_frames() == 100  # 2 s at the 50 Hz control rate
+    assert not list(live.glob(".*partial*"))
