@@ -66,7 +66,9 @@ def test_unplug_makes_the_bus_fail_with_a_clear_error(rig) -> None:
     with Emulator(rig, faults=Faults(unplug_at=0.2)) as emu:
         bus = _bus(rig, emu)
         bus.read_state()
-        time.sleep(0.3)
+        deadline = time.monotonic() + 5.0
+        while not emu.unplugged and time.monotonic() < deadline:
+            time.sleep(0.02)
         assert emu.unplugged
         with pytest.raises(BusError):
             bus.read_state()
