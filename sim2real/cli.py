@@ -11,7 +11,7 @@ import json
 import os
 import shlex
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from sim2real import __version__
@@ -502,6 +502,24 @@ def _characters() -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from sim2real.cli_deploy import run_export
+
+    return run_export(args)
+
+
+def _deploy(args: argparse.Namespace) -> int:
+    from sim2real.cli_deploy import run_deploy
+
+    return run_deploy(args)
+
+
+def _hw(args: argparse.Namespace) -> int:
+    from sim2real.cli_hw import run_hw
+
+    return run_hw(args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default: sys.argv[1:]); returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -510,31 +528,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
+    commands: dict[str, Callable[[], int]] = {
+        "anneal": lambda: _anneal(args, argv),
+        "evaluate": lambda: _evaluate(args),
+        "demo": lambda: _demo(args),
+        "plot": lambda: _plot(args),
+        "play": lambda: _play(args),
+        "characters": _characters,
+        "export": lambda: _export(args),
+        "deploy": lambda: _deploy(args),
+        "hw": lambda: _hw(args),
+    }
     try:
-        if args.command == "anneal":
-            return _anneal(args, argv)
-        if args.command == "evaluate":
-            return _evaluate(args)
-        if args.command == "demo":
-            return _demo(args)
-        if args.command == "plot":
-            return _plot(args)
-        if args.command == "play":
-            return _play(args)
-        if args.command == "characters":
-            return _characters()
-        if args.command == "export":
-            from sim2real.cli_deploy import run_export
-
-            return run_export(args)
-        if args.command == "deploy":
-            from sim2real.cli_deploy import run_deploy
-
-            return run_deploy(args)
-        if args.command == "hw":
-            from sim2real.cli_hw import run_hw
-
-            return run_hw(args)
+        return commands[args.command]()
     except (ConfigError, PolicyMismatchError) as exc:
         print(f"sim2real {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -544,8 +550,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"sim2real {args.command}: interrupted", file=sys.stderr)
         return 130
-    parser.error(f"unknown command {args.command}")
-    return EXIT_USAGE
 
 
 def entry_point() -> None:

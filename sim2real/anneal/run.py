@@ -224,6 +224,11 @@ def run_anneal(
         }
         save_checkpoint(out, settings, annealer.state(), counters)
 
+    def refresh_live() -> None:
+        extra = {"iterations_done": annealer.iteration, "best_fitness": annealer.fbest}
+        policy = make_policy(character, annealer.xbest, {**provenance, **extra})
+        _write_live(settings.live_dir, out, policy)
+
     bar = tqdm(
         total=annealer.max_iterations,
         desc=f"anneal {character.name}",
@@ -260,31 +265,11 @@ def run_anneal(
                 checkpoint()
                 last_saved = done
             if settings.live_dir is not None and done - last_live >= settings.live_every:
-                _write_live(
-                    settings.live_dir,
-                    out,
-                    make_policy(
-                        character,
-                        annealer.xbest,
-                        {**provenance, "iterations_done": done, "best_fitness": annealer.fbest},
-                    ),
-                )
+                refresh_live()
                 last_live = done
     bar.close()
     if settings.live_dir is not None and last_live != annealer.iteration:
-        _write_live(
-            settings.live_dir,
-            out,
-            make_policy(
-                character,
-                annealer.xbest,
-                {
-                    **provenance,
-                    "iterations_done": annealer.iteration,
-                    "best_fitness": annealer.fbest,
-                },
-            ),
-        )
+        refresh_live()
     checkpoint()
     _try_plot(out)
     return RunSummary(
