@@ -119,6 +119,28 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         help="MuJoCo worker threads (default 0: all CPUs)",
     )
     parser.add_argument(
+        "--visual",
+        nargs="?",
+        const="window",
+        choices=("window", "web"),
+        default=None,
+        help="visual annealing: 'window' (the default) animates the candidates in the MuJoCo "
+        "viewer while the run goes on (closing it does not stop the run); 'web' serves a live "
+        "page (plot, status, clip of the best) on --host:--port, for headless machines",
+    )
+    parser.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="with --visual web: the interface to serve on (127.0.0.1; "
+        "anything else exposes the page to the network)",
+    )
+    parser.add_argument(
+        "--port",
+        type=_int_at_least(0),
+        default=8765,
+        help="with --visual web: the port (8765; 0 picks a free one)",
+    )
+    parser.add_argument(
         "--live",
         type=Path,
         default=None,
@@ -267,7 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    if args.live is not None and not os.environ.get("DISPLAY"):
+    if (args.live is not None or args.visual == "web") and not os.environ.get("DISPLAY"):
         os.environ.setdefault("MUJOCO_GL", "egl")  # clips render offscreen: before mujoco loads
     from sim2real.anneal.run import AnnealSettings, prepare_out_dir, resume_anneal, run_anneal
     from sim2real.characters import character_dir
@@ -282,6 +304,12 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         return 0
     if args.character is None:
         raise ConfigError("name a character (e.g. `sim2real anneal spider`) or --resume DIR")
+    headless = not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")
+    if args.visual == "window" and headless:
+        raise ConfigError(
+            "--visual needs a display; on a headless machine use --live DIR "
+            "(plot and clips refreshed as files), or run under xvfb-run"
+        )
     character_dir(args.character)
     check_terrain(args.terrain)
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
@@ -304,6 +332,9 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         save_every=args.save_every,
         live_dir=args.live,
         live_every=args.live_every,
+        visual=args.visual,
+        web_host=args.host,
+        web_port=args.port,
         command=shlex.join(["sim2real", *argv]),
     )
     _print_run(run_anneal(settings, progress=not args.quiet))
@@ -317,6 +348,7 @@ def _print_run(run) -> None:
         f"{result.iterations} iterations, {result.evaluations} episodes ({run.diverged} "
         f"diverged), {run.wall_seconds:.0f} s; wrote {run.out / 'policy.json'}, "
         f"{run.out / 'anneal.csv'}, {run.out / 'anneal.png'}"
+        + (f"; the viewer animated {run.animated} candidates" if run.animated else "")
     )
 
 

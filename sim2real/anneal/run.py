@@ -55,6 +55,8 @@ class AnnealSettings:
         save_every: iterations between policy.json checkpoints.
         live_dir: where to refresh anneal.png and a 2 s clip of the current best
             (best.mp4, with best_policy.json) every ``live_every`` iterations.
+        visual: "window" animates the candidates in the MuJoCo viewer as the run goes
+            on; "web" serves a live page on ``web_host:web_port`` (127.0.0.1 by default).
     """
 
     character: str
@@ -75,6 +77,9 @@ class AnnealSettings:
     command: str = ""
     live_dir: Path | None = None
     live_every: int = 500
+    visual: str | None = None
+    web_host: str = "127.0.0.1"
+    web_port: int = 8765
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:
@@ -142,6 +147,7 @@ class RunSummary:
         initial_fitness: fitness of the initial state (iteration 0).
         diverged: episodes whose simulation diverged (each scored worst).
         wall_seconds: duration of the run [s].
+        animated: candidates the --visual viewer played.
     """
 
     result: AnnealResult
@@ -149,6 +155,7 @@ class RunSummary:
     diverged: int
     wall_seconds: float
     out: Path
+    animated: int = 0
 
 
 def resume_anneal(run_dir: Path, progress: bool = True) -> RunSummary:
@@ -224,10 +231,37 @@ def run_anneal(
         }
         save_checkpoint(out, settings, annealer.state(), counters)
 
+    live_dir = settings.live_dir or (out / "live" if settings.visual == "web" else None)
+
     def refresh_live() -> None:
         extra = {"iterations_done": annealer.iteration, "best_fitness": annealer.fbest}
         policy = make_policy(character, annealer.xbest, {**provenance, **extra})
-        _write_live(settings.live_dir, out, policy)
+        _write_live(live_dir, out, policy)
+        if page is not None:
+            stamp = annealer.iteration
+            page.update(plot_stamp=stamp, clip_stamp=stamp)
+
+    viewer = page = None
+    if settings.visual == "window":
+        from sim2real.viz.live_viewer import CandidateViewer
+
+        viewer = CandidateViewer(character, seconds).start()
+    if settings.visual == "web":
+        from sim2real.viz.web import LivePage
+
+        try:
+            page = LivePage(
+                settings.live_dir or out / "live",
+                character.name,
+                settings.web_host,
+                settings.web_port,
+            ).start()
+        except OSError as exc:
+            raise ConfigError(
+                f"--port {settings.web_port}: cannot serve on {settings.web_host} "
+                f"({exc.strerror}); pick another --port"
+            ) from exc
+        print(f"visual annealing at {page.url}", file=sys.stderr, flush=True)
 
     bar = tqdm(
         total=annealer.max_iterations,
@@ -245,7 +279,10 @@ def run_anneal(
             writer.writerow(CSV_COLUMNS)
         last_saved = last_live = annealer.iteration
         while not annealer.stop():
-            episodes = runner.run(annealer.ask(n_candidates), seconds)
+            candidates = annealer.ask(n_candidates)
+            if viewer is not None and viewer.window_open:
+                viewer.show(candidates[0])
+            episodes = runner.run(candidates, seconds)
             diverged += int(episodes.score.diverged.sum())
             rows = annealer.tell(episodes.score.fitness)
             if rows[0].iteration == 0:
@@ -253,6 +290,14 @@ def run_anneal(
             _write_rows(writer, rows)
             handle.flush()
             done = rows[-1].iteration
+            if page is not None:
+                page.update(
+                    iteration=done,
+                    total=annealer.max_iterations,
+                    temperature=rows[-1].temperature,
+                    fitness=annealer.f,
+                    best_fitness=annealer.fbest,
+                )
             bar.update(done - bar.n)
             bar.set_postfix(
                 T=f"{rows[-1].temperature:.4f}",
@@ -264,12 +309,17 @@ def run_anneal(
             if done - last_saved >= settings.save_every:
                 checkpoint()
                 last_saved = done
-            if settings.live_dir is not None and done - last_live >= settings.live_every:
+            if live_dir is not None and done - last_live >= settings.live_every:
                 refresh_live()
                 last_live = done
     bar.close()
-    if settings.live_dir is not None and last_live != annealer.iteration:
+    if viewer is not None:
+        viewer.close()
+    if live_dir is not None and last_live != annealer.iteration:
         refresh_live()
+    if page is not None:
+        page.update(done=True)
+        page.close()
     checkpoint()
     _try_plot(out)
     return RunSummary(
@@ -278,6 +328,7 @@ def run_anneal(
         diverged=diverged,
         wall_seconds=time.monotonic() - started,
         out=out,
+        animated=viewer.shown if viewer is not None else 0,
     )
 
 

@@ -113,3 +113,90 @@ def test_live_annealing_refreshes_the_plot_and_a_clip(tmp_path: Path) -> None:
     reader = imageio.get_reader(str(live / "best.mp4"))
     assert reader.count_frames() == 100  # 2 s at the 50 Hz control rate
     assert not list(live.glob(".*partial*"))
+
+
+def test_web_page_serves_status_plot_and_clip_on_loopback_only(tmp_path: Path) -> None:
+    import json
+    import urllib.request
+
+    from sim2real.viz.web import LivePage
+
+    live = tmp_path / "live"
+    live.mkdir()
+    (live / "anneal.png").write_bytes(b"\x89PNG fake")
+    page = LivePage(live, "spider", port=0).start()
+    try:
+        assert page.server.server_address[0] == "127.0.0.1"
+        page.update(iteration=7, total=10, temperature=0.5, fitness=0.1, best_fitness=0.2)
+        status = json.loads(urllib.request.urlopen(page.url + "status.json").read())
+        assert status["iteration"] == 7 and status["best_fitness"] == 0.2
+        html = urllib.request.urlopen(page.url).read().decode()
+        assert "annealing spider" in html and "best.mp4" in html
+        assert urllib.request.urlopen(page.url + "anneal.png").read() == b"\x89PNG fake"
+    finally:
+        page.close()
+
+
+def test_visual_web_annealing_writes_what_the_page_shows(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "anneal",
+                "spider",
+                "--iterations",
+                "10",
+                "--episode-seconds",
+                "0.5",
+                "--visual",
+                "web",
+                "--port",
+                "0",
+                "--live-every",
+                "10",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert (out / "live" / "anneal.png").is_file() and (out / "live" / "best.mp4").is_file()
+
+
+def test_visual_window_needs_a_display(monkeypatch, tmp_path: Path) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["anneal", "spider", "--visual", "--out", str(tmp_path / "r")]) == 2
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian's xvfb)")
+def test_visual_annealing_in_the_viewer_under_xvfb(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    result = subprocess.run(
+        [
+            "xvfb-run",
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            sys.executable,
+            "-m",
+            "sim2real",
+            "anneal",
+            "spider",
+            "--iterations",
+            "60",
+            "--episode-seconds",
+            "1",
+            "--visual",
+            "--out",
+            str(tmp_path / "run"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "the viewer animated" in result.stdout

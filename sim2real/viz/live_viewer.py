@@ -1,0 +1,95 @@
+"""Visual annealing in the MuJoCo viewer: the candidates, animated while the run goes on.
+
+``CandidateViewer`` owns a viewer window on its own thread. The annealing loop
+hands it parameter vectors with ``show(params)``; the viewer plays the latest one
+from the home keyframe in real time (a whole episode, then the next latest), so a
+run that is not converging can be spotted and stopped early (paper, section 4).
+Closing the window stops the animation, never the run.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import mujoco
+import numpy as np
+
+from sim2real.sim.character import Character
+
+#: how long the viewer's render thread needs to close its window [s]
+VIEWER_TEARDOWN_S = 0.5
+
+
+class CandidateViewer:
+    """Animates candidates of ``character`` for ``episode_seconds`` each."""
+
+    def __init__(self, character: Character, episode_seconds: float) -> None:
+        self.character = character
+        self.episode_seconds = episode_seconds
+        self.model = character.scene.model
+        self.data = mujoco.MjData(self.model)
+        self._latest: np.ndarray | None = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.shown = 0
+        self._thread = threading.Thread(target=self._run, name="visual-anneal", daemon=True)
+
+    def start(self) -> CandidateViewer:
+        self._thread.start()
+        return self
+
+    def show(self, params: np.ndarray) -> None:
+        """Hand over the newest candidate (cheap; the viewer picks it up when it is free)."""
+        with self._lock:
+            self._latest = np.array(params, dtype=np.float64)
+
+    @property
+    def window_open(self) -> bool:
+        return self._thread.is_alive()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        time.sleep(VIEWER_TEARDOWN_S)  # see sim2real.viz.playback.VIEWER_TEARDOWN_S
+
+    def _take(self) -> np.ndarray | None:
+        with self._lock:
+            params, self._latest = self._latest, None
+        return params
+
+    def _run(self) -> None:
+        import mujoco.viewer
+
+        cfg = self.character.config
+        scene = self.character.scene
+        with mujoco.viewer.launch_passive(self.model, self.data) as viewer:
+            viewer.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            viewer.cam.trackbodyid = scene.root_body_id
+            viewer.cam.distance = 1.2
+            while viewer.is_running() and not self._stop.is_set():
+                params = self._take()
+                if params is None:
+                    viewer.sync()
+                    time.sleep(0.02)
+                    continue
+                self.shown += 1
+                with viewer.lock():
+                    mujoco.mj_resetDataKeyframe(self.model, self.data, scene.home_key_id)
+                tick = time.monotonic()
+                for k in range(round(self.episode_seconds / cfg.control_dt)):
+                    if not viewer.is_running() or self._stop.is_set():
+                        return
+                    with viewer.lock():
+                        obs = self.character.task.observe(
+                            self.data.qpos[None], self.data.qvel[None]
+                        )
+                        targets = self.character.controller.targets(
+                            params[None], obs, np.array([k * cfg.control_dt])
+                        )
+                        self.data.ctrl[:] = targets[0]
+                        mujoco.mj_step(self.model, self.data, nstep=cfg.n_substeps)
+                    viewer.sync()
+                    tick += cfg.control_dt
+                    time.sleep(max(0.0, tick - time.monotonic()))
