@@ -185,7 +185,7 @@ def test_visual_annealing_in_the_viewer_under_xvfb(tmp_path: Path) -> None:
             "anneal",
             "spider",
             "--iterations",
-            "60",
+            "150",
             "--episode-seconds",
             "1",
             "--visual",
