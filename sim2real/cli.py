@@ -465,44 +465,33 @@ def _dry_run(onnx_path: Path, log: Path) -> dict:
 def _play(args: argparse.Namespace) -> int:
     if args.record is not None and not os.environ.get("DISPLAY"):
         os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen, before mujoco is imported
+    from tqdm import tqdm
+
     from sim2real.viz.playback import Playback
 
-    if (
-        args.record is not None
-        and args.record.exists() is False
-        and not (args.record.parent.exists())
-    ):
+    if args.record is not None and not args.record.parent.is_dir():
         raise ConfigError(f"--record {args.record}: folder {args.record.parent} does not exist")
     playback = Playback(args.policy, args.terrain, args.seed)
     if args.record is not None:
         seconds = args.seconds or 10.0
-        try:
-            from tqdm import tqdm
-        except ImportError:  # pragma: no cover - tqdm is a dependency
-            tqdm = None
-        bar = (
-            tqdm(
-                total=round(seconds / playback.character.config.control_dt),
-                unit="frame",
-                desc="render",
-                file=sys.stderr,
-                mininterval=1.0,
-            )
-            if tqdm
-            else None
+        bar = tqdm(
+            total=round(seconds / playback.character.config.control_dt),
+            unit="frame",
+            desc="render",
+            file=sys.stderr,
+            mininterval=1.0,
         )
         try:
             frames = playback.record(
                 args.record,
                 seconds,
                 *args.size,
-                progress=(lambda k, n: bar.update(1)) if bar else None,
+                progress=lambda k, n: bar.update(1),
             )
         except ImportError as exc:
             raise ConfigError("video needs the viz extra: pip install 'sim2real[viz]'") from exc
         finally:
-            if bar:
-                bar.close()
+            bar.close()
         length = frames * playback.character.config.control_dt
         print(f"wrote {args.record}: {frames} frames, {length:g} s")
         return 0
