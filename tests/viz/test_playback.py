@@ -17,6 +17,18 @@ from sim2real.viz.playback import KEY_BACKSPACE, KEY_N, KEY_P, KEY_T, Playback
 SHIPPED = Path("models/spider/policy.json")
 
 
+def _sim2real_under_xvfb(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run `python -m sim2real ARGS` in a virtual X display, with the viewer's own GL."""
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    return subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 1280x720x24", sys.executable, "-m", "sim2real", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
+
+
 def test_record_writes_a_playable_mp4_of_the_walk(tmp_path: Path) -> None:
     import imageio.v2 as imageio
 
@@ -62,26 +74,7 @@ def test_keys_reset_pause_and_change_terrain() -> None:
 
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian's xvfb)")
 def test_the_viewer_opens_under_xvfb() -> None:
-    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
-    result = subprocess.run(
-        [
-            "xvfb-run",
-            "-a",
-            "-s",
-            "-screen 0 1280x720x24",
-            sys.executable,
-            "-m",
-            "sim2real",
-            "play",
-            str(SHIPPED),
-            "--seconds",
-            "2",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-    )
+    result = _sim2real_under_xvfb("play", str(SHIPPED), "--seconds", "2", timeout=120)
     assert result.returncode == 0, result.stderr
 
 
@@ -172,31 +165,17 @@ def test_visual_window_needs_a_display(monkeypatch, tmp_path: Path) -> None:
 
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian's xvfb)")
 def test_visual_annealing_in_the_viewer_under_xvfb(tmp_path: Path) -> None:
-    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
-    result = subprocess.run(
-        [
-            "xvfb-run",
-            "-a",
-            "-s",
-            "-screen 0 1280x720x24",
-            sys.executable,
-            "-m",
-            "sim2real",
-            "anneal",
-            "spider",
-            "--iterations",
-            "150",
-            "--episode-seconds",
-            "1",
-            "--visual",
-            "--out",
-            str(tmp_path / "run"),
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=env,
+    result = _sim2real_under_xvfb(
+        "anneal",
+        "spider",
+        "--iterations",
+        "150",
+        "--episode-seconds",
+        "1",
+        "--visual",
+        "--out",
+        str(tmp_path / "run"),
+        "--quiet",
     )
     assert result.returncode == 0, result.stderr
     assert "the viewer animated" in result.stdout
