@@ -116,7 +116,6 @@ class DeployLoop:
         self.stop_requested = False
         self._health: list[ServoHealth] = []
         self._last_health = -math.inf
-        self._last_began: float | None = None
         self._check_joints()
         self.lower = np.array([rig.joint(n).min_rad for n in self.names])
         self.upper = np.array([rig.joint(n).max_rad for n in self.names])
@@ -272,10 +271,11 @@ class DeployLoop:
             ended = self.clock()
             overrun = ended > deadline + self.dt
             self.report.overruns += int(overrun)
-            if k:
-                self.report.periods_s.append(began - previous)
+            period = began - previous if self.report.cycles else 0.0
+            if self.report.cycles:
+                self.report.periods_s.append(period)
             previous = began
-            self._log(began - start, k, began, ended, overrun, targets, state)
+            self._log(began - start, k, period, ended - began, overrun, targets, state)
             self.report.cycles += 1
             k += 1
             behind = int((self.clock() - start) // self.dt)
@@ -288,16 +288,15 @@ class DeployLoop:
         if self.stop_requested:
             self.report.stop_reason = "stop requested (signal)"
 
-    def _log(self, t, k, began, ended, overrun, targets, state) -> None:
-        period = 0.0 if self._last_began is None else (began - self._last_began) * 1000.0
-        self._last_began = began
+    def _log(self, t, k, period, work, overrun, targets, state) -> None:
+        """One telemetry row; ``t``, ``period`` and ``work`` in seconds (written as ms)."""
         temps = [h.temperature_c for h in self._health] or [float("nan")]
         volts = [h.voltage_v for h in self._health] or [float("nan")]
         self.telemetry.write(
             t,
             k,
-            period,
-            (ended - began) * 1000.0,
+            period * 1000.0,
+            work * 1000.0,
             overrun,
             targets,
             [state.position[n] for n in self.names],
