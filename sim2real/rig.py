@@ -14,7 +14,7 @@ hardware/spider_rig.toml. Every error names the file, the key and the fix.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 from sim2real.characters import actuated_joints
@@ -214,13 +214,7 @@ def load_rig(path: Path) -> RigConfig:
     rig.finish()
 
     g = root.table("gains", required=False)
-    gains = Gains(
-        position_p=g.integer("position_p", 640),
-        position_i=g.integer("position_i", 0),
-        position_d=g.integer("position_d", 4000),
-        profile_velocity=g.integer("profile_velocity", 0),
-        profile_acceleration=g.integer("profile_acceleration", 0),
-    )
+    gains = Gains(**{f.name: g.integer(f.name, f.default) for f in fields(Gains)})
     for key in ("position_p", "position_i", "position_d"):
         if getattr(gains, key) > 16383:
             raise ConfigError(f"{g.where(key)}: gain registers hold 0..16383")
@@ -228,17 +222,13 @@ def load_rig(path: Path) -> RigConfig:
 
     h = root.table("health", required=False)
     health = HealthLimits(
-        max_temperature_c=h.number("max_temperature_c", 65.0, positive=True),
-        min_voltage_v=h.number("min_voltage_v", 10.0, positive=True),
-        max_voltage_v=h.number("max_voltage_v", 12.6, positive=True),
+        **{f.name: h.number(f.name, f.default, positive=True) for f in fields(HealthLimits)}
     )
     h.finish()
 
     sf = root.table("safety", required=False)
     safety = SafetySettings(
-        max_speed_rad_s=sf.number("max_speed_rad_s", 5.0, positive=True),
-        ramp_speed_rad_s=sf.number("ramp_speed_rad_s", 0.5, positive=True),
-        health_period_s=sf.number("health_period_s", 1.0, positive=True),
+        **{f.name: sf.number(f.name, f.default, positive=True) for f in fields(SafetySettings)}
     )
     sf.finish()
 
