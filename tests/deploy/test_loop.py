@@ -53,9 +53,12 @@ class FakePolicy:
         return self.real.start_targets()
 
 
-def _run(rig, policy, seconds=1.0, timeline=None, log=None, **bus_kwargs):
+def _run(rig, policy, seconds=1.0, timeline=None, log=None, bus_events=(), **bus_kwargs):
+    """Deploy ``policy`` on mock servos; ``bus_events``: (t, action(bus)) at clock time t."""
     timeline = timeline or Timeline()
     bus = MockBus(rig=rig, clock=timeline.clock, **bus_kwargs)
+    for t, action in bus_events:
+        timeline.at(t, lambda action=action: action(bus))
     telemetry = TelemetryWriter(log, policy.joint_names)
     with bus:
         loop = DeployLoop(
@@ -160,16 +163,12 @@ def test_a_missing_servo_fails_the_preflight(rig, onnx_path: Path) -> None:
 
 
 def test_a_burst_of_timeouts_stops_the_run(rig, onnx_path: Path) -> None:
-    timeline = Timeline()
-    holder = {}
-    timeline.at(3.0, lambda: holder["bus"].inject_timeouts(3, 1000))
-    policy = OnnxPolicy(onnx_path)
-    bus = MockBus(rig=rig, clock=timeline.clock)
-    holder["bus"] = bus
-    with bus:
-        report = DeployLoop(
-            bus, policy, rig, seconds=5.0, clock=timeline.clock, sleep=timeline.sleep
-        ).run()
+    report, bus = _run(
+        rig,
+        OnnxPolicy(onnx_path),
+        seconds=5.0,
+        bus_events=[(3.0, lambda bus: bus.inject_timeouts(3, 1000))],
+    )
     assert not report.ok and "servo id 3 (L2_yaw)" in report.faults[0]["message"]
     assert report.faults[0]["type"] == "BusError"
     # the others still got torque off
@@ -177,16 +176,12 @@ def test_a_burst_of_timeouts_stops_the_run(rig, onnx_path: Path) -> None:
 
 
 def test_an_occasional_timeout_is_retried_and_counted(rig, onnx_path: Path) -> None:
-    timeline = Timeline()
-    holder = {}
-    timeline.at(0.5, lambda: holder["bus"].inject_timeouts(3, 1))
-    policy = OnnxPolicy(onnx_path)
-    bus = MockBus(rig=rig, clock=timeline.clock)
-    holder["bus"] = bus
-    with bus:
-        report = DeployLoop(
-            bus, policy, rig, seconds=1.0, clock=timeline.clock, sleep=timeline.sleep
-        ).run()
+    report, _ = _run(
+        rig,
+        OnnxPolicy(onnx_path),
+        seconds=1.0,
+        bus_events=[(0.5, lambda bus: bus.inject_timeouts(3, 1))],
+    )
     assert report.ok and report.retries >= 1
 
 
