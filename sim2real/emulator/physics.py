@@ -91,8 +91,12 @@ class RigPhysics:
             saturated = abs(force) >= self._forcerange[act] - 1e-6
             device.set_measured(shaft, cal.direction * qd, cal.direction * force, saturated, dt)
 
-    def advance(self, now: float, dt: float) -> None:
-        """Step the rig up to bus time ``now`` [s], then update every servo."""
+    def advance(self, now: float) -> None:
+        """Step the rig up to bus time ``now`` [s], then update every servo.
+
+        The servos' own clock (watchdog, heating) moves by the time since the last
+        physics step, so calls between two steps change nothing.
+        """
         step = self.model.opt.timestep
         target = now - self.lag_s
         if self.sim_time + step > target:

@@ -211,7 +211,7 @@ class Emulator:
         if dt <= 0:
             return
         if self.physics is not None:
-            self.physics.advance(now, dt)
+            self.physics.advance(now)
         else:
             for device in self.chain.devices.values():
                 device.advance(now, dt)
