@@ -78,7 +78,8 @@ def make_task(fitness: FitnessConfig) -> Task:
     """The task named by ``[fitness] type``."""
     from sim2real.tasks.spider import SpiderTask
 
-    tasks = {"spider": SpiderTask}
+    # "walk" is the spider's score under a name that fits any legged walker
+    tasks = {"spider": SpiderTask, "walk": SpiderTask}
     if fitness.type not in tasks:
         raise ConfigError(f"unknown fitness type {fitness.type!r}; valid types: {', '.join(tasks)}")
     return tasks[fitness.type](fitness)
