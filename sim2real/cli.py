@@ -194,12 +194,26 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = sub.add_parser(
         "evaluate",
-        help="run a policy file and report the distance walked and falls",
-        description="Run a policy for --trials episodes from the home keyframe (plus small "
-        "joint noise) and report distances [m] and falls.",
+        help="run a policy file and report the distance travelled and falls",
+        description="Run a policy for --trials held-out episodes and report distances [m], "
+        "falls and the time each trial lasted. Each trial starts from the home keyframe "
+        "with small joint noise and, where the character's task.toml says so ([evaluate] "
+        "heading_deg, lean_deg, speed), a random heading, lean and start speed; on a "
+        "terrain other than flat each trial gets its own ground. --passive runs the same "
+        "character with every joint held at its home angle: the baseline.",
     )
-    evaluate.add_argument("policy", type=Path, help="a policy.json")
-    evaluate.add_argument("--terrain", default="flat", help="flat, rough or obstacles")
+    evaluate.add_argument(
+        "policy",
+        help="a policy.json (with --passive, a character name such as cyclist also works)",
+    )
+    evaluate.add_argument(
+        "--passive",
+        action="store_true",
+        help="hold every joint at its home angle instead of running the policy's controller",
+    )
+    evaluate.add_argument(
+        "--terrain", default="flat", help="flat, rough, obstacles, slope or rolling"
+    )
     evaluate.add_argument("--trials", type=_positive_int, default=5, help="episodes (default 5)")
     evaluate.add_argument(
         "--seed",
@@ -212,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--seconds",
         type=_positive_float,
         default=None,
-        help="episode length [s] (default: the task's, 10 s for the spider)",
+        help="episode length [s] (default: the task's, e.g. 10 s for the spider)",
     )
     evaluate.add_argument(
         "--threads",
@@ -360,7 +374,8 @@ def _print_evaluation(summary: dict, as_json: bool) -> None:
         f"{summary['character']} on {summary['terrain']}, {summary['trials']} trials of "
         f"{summary['seconds']:g} s: distance mean {summary['distance_mean_m']:.3f} m "
         f"(min {summary['distance_min_m']:.3f}, max {summary['distance_max_m']:.3f}), "
-        f"falls {summary['falls']}, diverged {summary['diverged']}"
+        f"falls {summary['falls']}, diverged {summary['diverged']}, "
+        f"mean time {summary['time_mean_s']:.1f} s ({summary['controller']})"
     )
 
 
@@ -368,7 +383,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     from sim2real.sim.evaluate import evaluate_policy
 
     evaluation = evaluate_policy(
-        args.policy, args.terrain, args.trials, args.seed, args.seconds, args.threads
+        args.policy,
+        args.terrain,
+        args.trials,
+        args.seed,
+        args.seconds,
+        args.threads,
+        passive=args.passive,
     )
     _print_evaluation(evaluation.summary(), args.json)
     return 0

@@ -143,6 +143,7 @@ class ControllerConfig:
     frequency_range_hz: tuple[float, float] = (0.25, 4.0)
     init_amplitude: float = 0.1
     observations: tuple[str, ...] = ()
+    observation_scale: tuple[float, ...] = ()
     hidden: tuple[int, ...] = (4,)
     weight_limit: float = 4.0
     init_scale: float = 0.5
@@ -162,12 +163,22 @@ class AnnealConfig:
 
 @dataclass(frozen=True)
 class FitnessConfig:
-    """Which task scores the episode and the weights of its penalty terms."""
+    """Which task scores the episode, the weights of its penalty terms, and what is a fall.
+
+    Attributes:
+        lateral_penalty, flip_penalty, flip_up_z: the spider's score (tasks/spider.py).
+        fall_up_z: a riding episode ends when the root's up axis has a world z below this.
+        fall_body, fall_height: ... or when this body is less than fall_height [m] above
+            the root (tasks/ride.py). An empty fall_body disables the test.
+    """
 
     type: str
-    lateral_penalty: float
-    flip_penalty: float
-    flip_up_z: float
+    lateral_penalty: float = 0.0
+    flip_penalty: float = 0.0
+    flip_up_z: float = 0.0
+    fall_up_z: float = -1.0
+    fall_body: str = ""
+    fall_height: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -180,6 +191,10 @@ class TaskConfig:
         control_dt: control period [s]. sim_dt: physics step [s].
         episode_seconds: default episode length [s].
         terrains: per-terrain parameter tables, by terrain name.
+        start_heading_rad, start_lean_rad: ``evaluate`` turns and leans each trial's start
+            by a uniform draw in [-x, x] ([evaluate] heading_deg, lean_deg).
+        start_speed: ``evaluate`` draws each trial's start speed [m/s] from this range
+            ([evaluate] speed); None keeps the home keyframe's speed.
     """
 
     path: Path
@@ -197,6 +212,9 @@ class TaskConfig:
     fitness: FitnessConfig
     init_noise_rad: float
     terrains: dict[str, dict[str, Any]] = field(default_factory=dict)
+    start_heading_rad: float = 0.0
+    start_lean_rad: float = 0.0
+    start_speed: tuple[float, float] | None = None
 
     @property
     def n_substeps(self) -> int:
@@ -247,6 +265,17 @@ def load_task(folder: Path) -> TaskConfig:
             or not all(isinstance(o, str) for o in observations)
         ):
             raise ConfigError(f"{ctl.where('observations')}: expected a list of names")
+        scale = ctl.data.pop("observation_scale", [1.0] * len(observations))
+        if (
+            not isinstance(scale, list)
+            or len(scale) != len(observations)
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in scale)
+            or not all(v > 0 for v in scale)
+        ):
+            raise ConfigError(
+                f"{ctl.where('observation_scale')}: expected {len(observations)} numbers > 0 "
+                f"(one per observation, in its unit), got {scale!r}"
+            )
         hidden = ctl.data.pop("hidden", [4])
         if not isinstance(hidden, list) or not all(
             isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden
@@ -255,6 +284,7 @@ def load_task(folder: Path) -> TaskConfig:
         controller = ControllerConfig(
             type=kind,
             observations=tuple(observations),
+            observation_scale=tuple(float(v) for v in scale),
             hidden=tuple(hidden),
             weight_limit=ctl.number("weight_limit", 4.0, positive=True),
             init_scale=ctl.number("init_scale", 0.5, low=0.0),
@@ -294,11 +324,21 @@ def load_task(folder: Path) -> TaskConfig:
         lateral_penalty=fit.number("lateral_penalty", 0.0, low=0.0),
         flip_penalty=fit.number("flip_penalty", 0.0, low=0.0),
         flip_up_z=fit.number("flip_up_z", 0.0, low=-1.0, high=1.0),
+        fall_up_z=fit.number("fall_up_z", -1.0, low=-1.0, high=1.0),
+        fall_body=fit.data.pop("fall_body", ""),
+        fall_height=fit.number("fall_height", 0.0, low=0.0),
     )
+    if not isinstance(fitness.fall_body, str):
+        raise ConfigError(f"{fit.where('fall_body')}: expected a body name")
     fit.finish()
 
     ev = root.table("evaluate", required=False)
     init_noise = ev.number("init_noise_rad", 0.0, low=0.0)
+    heading_deg = ev.number("heading_deg", 0.0, low=0.0, high=180.0)
+    lean_deg = ev.number("lean_deg", 0.0, low=0.0, high=90.0)
+    start_speed = ev.pair("speed") if "speed" in ev.data else None
+    if start_speed is not None and start_speed[0] < 0.0:
+        raise ConfigError(f"{ev.where('speed')}: speeds are >= 0 m/s, got {list(start_speed)}")
     ev.finish()
 
     terrain_table = root.table("terrain", required=False)
@@ -325,4 +365,7 @@ def load_task(folder: Path) -> TaskConfig:
         fitness=fitness,
         init_noise_rad=init_noise,
         terrains=terrains,
+        start_heading_rad=math.radians(heading_deg),
+        start_lean_rad=math.radians(lean_deg),
+        start_speed=start_speed,
     )

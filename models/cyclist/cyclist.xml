@@ -122,8 +122,9 @@
   </sensor>
 
   <keyframe>
-    <!-- upright, rolling at 4 m/s: wheels at v / r = 11.43 rad/s -->
+    <!-- upright, rolling at 4 m/s (wheels at v / r = 11.43 rad/s), pushed sideways at 0.2 rad/s
+         so that a bicycle which does not balance falls -->
     <key name="home" qpos="0 0 0.35 1 0 0 0  0  0 0  1 0 0 0 0 0 0  1 0 0 0 0 0 0"
-         qvel="4 0 0 0 0 0  11.428571  0  11.428571  0 0 0 0 0 0  0 0 0 0 0 0"/>
+         qvel="4 0 0 0.2 0 0  11.428571  0  11.428571  0 0 0 0 0 0  0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -35,6 +35,7 @@ def make_controller(
             hidden=config.hidden,
             weight_limit=config.weight_limit,
             init_scale=config.init_scale,
+            observation_scale=config.observation_scale or None,
         )
     raise ConfigError(
         f"unknown controller type {config.type!r}; valid types: {', '.join(CONTROLLER_TYPES)}"

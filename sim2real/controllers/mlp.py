@@ -1,8 +1,10 @@
 """A small tanh network: observations in, PD targets out (paper, sections 7 and 8).
 
-``targets = center + half_range * tanh(W_L ... tanh(W_1 obs + b_1) ... + b_L)``
+``targets = center + half_range * tanh(W_L ... tanh(W_1 (obs / scale) + b_1) ... + b_L)``
 
-so every output lies inside its joint's range. The annealed parameters are the
+so every output lies inside its joint's range. ``scale`` (one per input, in the
+input's unit) brings each observation to order 1, so that one bound on the weights
+suits inputs as different as a lean [rad] and a speed [m/s]. The annealed parameters are the
 weights and biases, layer by layer; each is bounded by ``weight_limit``.
 Batched: B parameter vectors and B observations in one call.
 """
@@ -27,6 +29,7 @@ class MLPController:
         hidden: sizes of the hidden layers, e.g. (4,).
         weight_limit: bound on every weight and bias.
         init_scale: initial weights are drawn uniformly in [-init_scale, init_scale].
+        observation_scale: each input is divided by its scale (default 1).
     """
 
     type_name = "mlp"
@@ -40,12 +43,20 @@ class MLPController:
         hidden: tuple[int, ...] = (4,),
         weight_limit: float = 4.0,
         init_scale: float = 0.5,
+        observation_scale: tuple[float, ...] | None = None,
     ) -> None:
         self.joint_names = tuple(joint_names)
         self.joint_range = np.asarray(joint_range, dtype=np.float64).reshape(-1, 2)
         self.observation_names = tuple(observation_names)
         if not self.observation_names:
             raise ConfigError("mlp controller: it needs at least one observation")
+        n_obs = len(self.observation_names)
+        scale = (1.0,) * n_obs if observation_scale is None else tuple(observation_scale)
+        if len(scale) != n_obs or not all(v > 0 for v in scale):
+            raise ConfigError(
+                f"mlp controller: observation_scale needs {n_obs} numbers > 0, got {list(scale)}"
+            )
+        self.observation_scale = np.asarray(scale, dtype=np.float64)
         self.hidden = tuple(int(h) for h in hidden)
         if any(h < 1 for h in self.hidden):
             raise ConfigError(f"mlp controller: hidden sizes must be >= 1, got {self.hidden}")
@@ -88,7 +99,7 @@ class MLPController:
     def targets(self, params: np.ndarray, obs: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Targets [rad], (B, J), for params (B, n) and observations (B, n_obs)."""
         del t
-        h = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        h = np.atleast_2d(np.asarray(obs, dtype=np.float64)) / self.observation_scale
         for weight, bias in self.layers(params):
             h = np.tanh(np.einsum("boi,bi->bo", weight, h) + bias)
         return self.center + self.half_range * h
@@ -99,6 +110,7 @@ class MLPController:
     def hyperparameters(self) -> dict[str, Any]:
         return {
             "observation_names": list(self.observation_names),
+            "observation_scale": self.observation_scale.tolist(),
             "hidden": list(self.hidden),
             "weight_limit": self.weight_limit,
             "joint_range": self.joint_range.tolist(),

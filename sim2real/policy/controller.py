@@ -35,6 +35,7 @@ def controller_from_policy(policy: PolicyFile) -> tuple[Controller, np.ndarray]:
                 tuple(hyper["observation_names"]),
                 hidden=tuple(hyper["hidden"]),
                 weight_limit=float(hyper["weight_limit"]),
+                observation_scale=tuple(hyper["observation_scale"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise PolicyMismatchError(f"MLP hyper-parameters are incomplete: {exc}") from exc

@@ -85,8 +85,9 @@ def fdc_graph(controller: FrequencyDomainController, params: np.ndarray) -> onnx
 
 def mlp_graph(controller: MLPController, params: np.ndarray) -> onnx.GraphProto:
     """The MLP with ``params`` as a graph ``observation (1, n_obs) -> targets (J,)``."""
-    nodes, initializers = [], []
-    current = "observation"
+    initializers = [numpy_helper.from_array(controller.observation_scale.copy(), "obs_scale")]
+    nodes = [helper.make_node("Div", ["observation", "obs_scale"], ["scaled_obs"])]
+    current = "scaled_obs"
     for index, (weight, bias) in enumerate(controller.layers(params), start=1):
         initializers += [
             numpy_helper.from_array(weight[0].T.copy(), f"w{index}"),

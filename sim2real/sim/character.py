@@ -49,7 +49,10 @@ def load_character(name_or_path: str | Path, terrain: str = "flat", seed: int = 
     config = load_task(character_dir(name_or_path))
     scene = load_scene(config, terrain, seed)
     controller = make_controller(config.controller, scene.joint_names, scene.joint_range)
-    return Character(config, scene, controller, make_task(config.fitness), terrain, seed)
+    task = make_task(
+        config.fitness, config.controller.observations, scene.task_index(), str(config.path)
+    )
+    return Character(config, scene, controller, task, terrain, seed)
 
 
 def make_runner(

@@ -1,8 +1,16 @@
-"""``sim2real evaluate``: run a policy file for some trials and report distances and falls.
+"""``sim2real evaluate``: run a policy for some trials and report distances and falls.
 
-Trial i starts from the home keyframe with uniform joint noise of
-``[evaluate] init_noise_rad`` drawn from ``default_rng([seed, i])``; on a terrain
-other than flat it also gets its own ground, laid out from ``seed + i``.
+Trial i of seed S is held out from training in every way the task allows:
+
+- it starts from the home keyframe with uniform joint noise of ``[evaluate]
+  init_noise_rad``, drawn from ``default_rng([S, i])``;
+- its start is turned by a heading in ±``heading_deg``, leaned by ±``lean_deg`` and
+  given a speed drawn from ``speed`` (each only if the task.toml sets it), drawn from
+  ``default_rng([S, i, 1])``;
+- on a terrain other than flat it gets its own ground, laid out from seed ``S + i``.
+
+``passive=True`` replaces the policy's controller by one that holds every joint at
+its home angle: the baseline that shows what the controller itself achieves.
 """
 
 from __future__ import annotations
@@ -13,29 +21,36 @@ from typing import Any
 
 import numpy as np
 
+from sim2real.characters import character_dir
+from sim2real.controllers.hold import HoldController
 from sim2real.policy.policy_file import load_policy
-from sim2real.sim.character import load_character, make_runner, policy_params
+from sim2real.sim.character import Character, load_character, make_runner, policy_params
+from sim2real.sim.rollout import EpisodeRunner
+from sim2real.sim.start import StartOffsets
 from sim2real.sim.terrain import check_terrain
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Per-trial results of one policy."""
+    """Per-trial results of one policy (or of the passive baseline)."""
 
     character: str
     terrain: str
     seconds: float
     seeds: list[int]
+    passive: bool
     distance: np.ndarray
     lateral: np.ndarray
     fitness: np.ndarray
     fell: np.ndarray
     diverged: np.ndarray
+    time: np.ndarray
 
     def summary(self) -> dict[str, Any]:
         """The JSON object ``evaluate --json`` prints."""
         return {
             "character": self.character,
+            "controller": "passive" if self.passive else "policy",
             "terrain": self.terrain,
             "trials": len(self.distance),
             "seconds": self.seconds,
@@ -47,23 +62,57 @@ class Evaluation:
             "fitness_mean": float(np.mean(self.fitness)),
             "falls": int(np.sum(self.fell)),
             "diverged": int(np.sum(self.diverged)),
+            "time_mean_s": float(np.mean(self.time)),
             "distance_m": [float(d) for d in self.distance],
+            "time_s": [float(t) for t in self.time],
         }
 
 
+def start_offsets(character: Character, trials: int, seed: int) -> StartOffsets:
+    """Each trial's heading, lean and speed at the start (see the module docstring)."""
+    cfg = character.config
+    yaw, roll, speed = np.zeros(trials), np.zeros(trials), np.full(trials, np.nan)
+    for i in range(trials):
+        rng = np.random.default_rng([seed, i, 1])
+        yaw[i] = rng.uniform(-1.0, 1.0) * cfg.start_heading_rad
+        roll[i] = rng.uniform(-1.0, 1.0) * cfg.start_lean_rad
+        if cfg.start_speed is not None:
+            speed[i] = rng.uniform(*cfg.start_speed)
+    return StartOffsets(yaw, roll, speed)
+
+
+def _runner(character: Character, n: int, threads: int, passive: bool) -> EpisodeRunner:
+    runner = make_runner(character, n, threads)
+    if passive:
+        hold = character.scene.home_qpos[character.scene.joint_qpos_adr]
+        runner.controller = HoldController(character.scene.joint_names, hold)
+    return runner
+
+
 def evaluate_policy(
-    policy_path: Path,
+    source: Path | str,
     terrain: str = "flat",
     trials: int = 5,
     seed: int = 0,
     seconds: float | None = None,
     threads: int = 0,
+    passive: bool = False,
 ) -> Evaluation:
-    """Run ``trials`` episodes of the policy at ``policy_path`` (see the module docstring)."""
+    """Run ``trials`` episodes of the policy file ``source`` (see the module docstring).
+
+    Args:
+        source: a policy.json; with ``passive``, a character name or folder also works.
+    """
     check_terrain(terrain)
-    policy = load_policy(policy_path)
-    flat = load_character(policy.character, "flat", 0)
-    params = policy_params(flat, policy, policy_path)
+    if passive and not str(source).endswith(".json"):
+        name: str | Path = character_dir(source)
+        params = np.zeros(0)
+        flat = load_character(name, "flat", 0)
+    else:
+        policy = load_policy(Path(source))
+        name = policy.character
+        flat = load_character(name, "flat", 0)
+        params = np.zeros(0) if passive else policy_params(flat, policy, source)
     seconds = seconds or flat.config.episode_seconds
     noise_size = flat.config.init_noise_rad
     n_joints = len(flat.scene.joint_names)
@@ -71,27 +120,33 @@ def evaluate_policy(
         np.stack([np.random.default_rng([seed, i]).uniform(-1, 1, n_joints) for i in range(trials)])
         * noise_size
     )
+    starts = start_offsets(flat, trials, seed)
     seeds = [seed + i for i in range(trials)]
     if terrain == "flat":
         groups = [(flat, list(range(trials)))]
     else:
-        groups = [(load_character(policy.character, terrain, s), [i]) for i, s in enumerate(seeds)]
+        groups = [(load_character(name, terrain, s), [i]) for i, s in enumerate(seeds)]
     results: dict[str, np.ndarray] = {
         key: np.zeros(trials) for key in ("distance", "lateral", "fitness", "fell", "diverged")
     }
+    steps = np.zeros(trials)
     for character, rows in groups:
-        runner = make_runner(character, len(rows), threads)
-        score = runner.run(np.repeat(params[None], len(rows), axis=0), seconds, noise[rows]).score
+        runner = _runner(character, len(rows), threads, passive)
+        start = StartOffsets(starts.yaw[rows], starts.roll[rows], starts.speed[rows])
+        batch = runner.run(np.repeat(params[None], len(rows), axis=0), seconds, noise[rows], start)
         for key in results:
-            results[key][rows] = getattr(score, key)
+            results[key][rows] = getattr(batch.score, key)
+        steps[rows] = batch.steps
     return Evaluation(
         character=flat.name,
         terrain=terrain,
         seconds=seconds,
         seeds=seeds,
+        passive=passive,
         distance=results["distance"],
         lateral=results["lateral"],
         fitness=results["fitness"],
         fell=results["fell"].astype(bool),
         diverged=results["diverged"].astype(bool),
+        time=steps * flat.config.control_dt,
     )

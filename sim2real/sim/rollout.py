@@ -6,7 +6,8 @@ one ``Batch.rollout`` call; a closed-loop controller is stepped control step by
 control step (``Batch.step(nstep=n_substeps)``), reading the state in between.
 A simulation that diverges (MuJoCo's bad-qacc / bad-qpos / bad-qvel warnings, a
 non-finite state, or a SimulationError) is flagged and scores worst; it never
-raises.
+raises. In closed loop, a simulation whose task says it fell (``Task.fallen``)
+stops there: it is no longer stepped and its root stays where it fell.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from mujoco import batch as mj_batch
 
 from sim2real.controllers.base import Controller
 from sim2real.sim.scene import Scene
-from sim2real.tasks.base import EpisodeScore, RootTrajectory, Task
+from sim2real.sim.start import StartOffsets, apply_start
+from sim2real.tasks.base import EpisodeScore, RootTrajectory, SimState, Task
 
 #: MuJoCo warnings that mean the simulation is no longer physical
 _DIVERGENCE_WARNINGS = (
@@ -35,11 +37,14 @@ class EpisodeBatch:
 
     Attributes:
         warnings: (B,) total MuJoCo warning count of each simulation.
+        steps: (B,) control steps each episode ran before it ended (fell, diverged or
+            reached its length).
     """
 
     score: EpisodeScore
     trajectory: RootTrajectory
     warnings: np.ndarray
+    steps: np.ndarray
 
 
 class EpisodeRunner:
@@ -72,21 +77,26 @@ class EpisodeRunner:
         self.scene, self.controller, self.task = scene, controller, task
         self.control_dt, self.n_substeps = control_dt, n_substeps
         self.n_sims = n_sims
-        self.closed_loop = closed_loop or not controller.open_loop
+        self.closed_loop = closed_loop or not controller.open_loop or task.ends_early
         self.batch = mj_batch.Batch(scene.model, n_sims, n_threads)
         self._qpos = self.batch.bind("qpos")
         self._qvel = self.batch.bind("qvel")
+        self._xpos = self.batch.bind("xpos")
         self._ctrl = self.batch.bind("ctrl")
         self._warning_ids = [int(w) for w in _DIVERGENCE_WARNINGS]
 
-    def _reset(self, ids: np.ndarray, joint_noise: np.ndarray | None) -> None:
+    def _reset(
+        self, ids: np.ndarray, joint_noise: np.ndarray | None, start: StartOffsets | None
+    ) -> None:
         self.batch.reset(ids, keyframe=self.scene.home_key_id, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        qpos, qvel = self._qpos[ids], self._qvel[ids]
         if joint_noise is not None:
-            qpos = self._qpos[ids]
             qpos[:, self.scene.joint_qpos_adr] += joint_noise
             lo, hi = self.scene.joint_range[:, 0], self.scene.joint_range[:, 1]
             qpos[:, self.scene.joint_qpos_adr] = np.clip(qpos[:, self.scene.joint_qpos_adr], lo, hi)
-            self._qpos[ids] = qpos
+        if start is not None:
+            apply_start(qpos, qvel, self.scene.root_qpos_adr, self.scene.root_qvel_adr, start)
+        self._qpos[ids], self._qvel[ids] = qpos, qvel
         self.batch.forward(ids)
 
     def _diverged(self, ids: np.ndarray) -> np.ndarray:
@@ -100,11 +110,13 @@ class EpisodeRunner:
         params: np.ndarray,
         seconds: float,
         joint_noise: np.ndarray | None = None,
+        start: StartOffsets | None = None,
     ) -> EpisodeBatch:
         """Run one episode per row of ``params`` (B, n_params) for ``seconds`` [s].
 
         Args:
             joint_noise: optional (B, n_joints) offsets [rad] added to the home pose.
+            start: optional per-episode turn, lean and speed of the start (sim/start.py).
         """
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
         n = params.shape[0]
@@ -112,19 +124,20 @@ class EpisodeRunner:
             raise ValueError(f"{n} episodes requested; this runner holds {self.n_sims}")
         n_control = max(1, round(seconds / self.control_dt))
         ids = np.arange(n)
-        self._reset(ids, joint_noise)
+        self._reset(ids, joint_noise, start)
         root = self.scene.root_qpos_adr
-        start = self._qpos[ids, root : root + 7].copy()
+        initial = self._qpos[ids, root : root + 7].copy()
         if self.closed_loop:
-            states, diverged = self._run_closed_loop(params, ids, n_control)
+            states, diverged, fallen, steps = self._run_closed_loop(params, ids, n_control)
         else:
             states, diverged = self._run_open_loop(params, ids, n_control)
-        states = np.concatenate([start[:, None], states], axis=1)
+            fallen, steps = np.zeros(n, dtype=bool), np.full(n, n_control)
+        states = np.concatenate([initial[:, None], states], axis=1)
         diverged |= ~np.all(np.isfinite(states), axis=(1, 2))
         trajectory = RootTrajectory(pos=states[..., :3], quat=states[..., 3:7])
-        score = self.task.score(trajectory, diverged)
+        score = self.task.score(trajectory, diverged, fallen)
         warnings = self.batch.warning[ids][:, :, 0].sum(axis=1)
-        return EpisodeBatch(score=score, trajectory=trajectory, warnings=warnings)
+        return EpisodeBatch(score=score, trajectory=trajectory, warnings=warnings, steps=steps)
 
     def _run_open_loop(self, params: np.ndarray, ids: np.ndarray, n_control: int):
         times = np.arange(n_control) * self.control_dt
@@ -146,18 +159,32 @@ class EpisodeRunner:
         root = self.scene.root_qpos_adr
         states = np.empty((len(ids), n_control, 7))
         diverged = np.zeros(len(ids), dtype=bool)
+        fallen = np.zeros(len(ids), dtype=bool)
+        steps = np.full(len(ids), n_control)
         for k in range(n_control):
-            alive = ids[~diverged]
+            running = ~(diverged | fallen)
+            alive = ids[running]
             if len(alive) == 0:
-                states[:, k:] = states[:, k - 1 : k] if k else np.nan
+                states[:, k:] = self._qpos[ids, None, root : root + 7]
                 break
-            obs = self.task.observe(self._qpos[alive], self._qvel[alive])
-            t = np.full(len(alive), k * self.control_dt)
-            self._ctrl[alive] = self.controller.targets(params[~diverged], obs, t)
-            try:
-                self.batch.step(alive, nstep=self.n_substeps)
-            except mj_batch.SimulationError as exc:
-                diverged[np.isin(ids, exc.ids)] = True
-            diverged[~diverged] |= self._diverged(ids[~diverged])
+            state = SimState(self._qpos[alive], self._qvel[alive], self._xpos[alive])
+            down = self.task.fallen(state)
+            if np.any(down):
+                fallen[np.flatnonzero(running)[down]] = True
+                steps[np.flatnonzero(running)[down]] = k
+                keep = ~down
+                alive, running = alive[keep], running & ~fallen
+                state = SimState(state.qpos[keep], state.qvel[keep], state.xpos[keep])
+            if len(alive):
+                obs = self.task.observe(state)
+                t = np.full(len(alive), k * self.control_dt)
+                self._ctrl[alive] = self.controller.targets(params[running], obs, t)
+                try:
+                    self.batch.step(alive, nstep=self.n_substeps)
+                except mj_batch.SimulationError as exc:
+                    diverged[np.isin(ids, exc.ids)] = True
+                newly = running & ~diverged
+                diverged[newly] |= self._diverged(ids[newly])
+                steps[running & diverged] = k + 1
             states[:, k] = self._qpos[ids, root : root + 7]
-        return states, diverged
+        return states, diverged, fallen, steps

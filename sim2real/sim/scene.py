@@ -17,6 +17,7 @@ import numpy as np
 from sim2real.config import TaskConfig
 from sim2real.errors import ConfigError
 from sim2real.sim.terrain import add_terrain
+from sim2real.tasks.base import ModelIndex
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,7 @@ class Scene:
         joint_qpos_adr: qpos address of each actuated joint.
         root_body_id: the body whose motion scores the episode.
         root_qpos_adr: qpos address of the root's free joint (position then quaternion).
+        root_qvel_adr: qvel address of the root's free joint (linear then angular).
         home_key_id: index of the home keyframe.
     """
 
@@ -39,11 +41,18 @@ class Scene:
     joint_qpos_adr: np.ndarray
     root_body_id: int
     root_qpos_adr: int
+    root_qvel_adr: int
     home_key_id: int
 
     @property
     def home_qpos(self) -> np.ndarray:
         return self.model.key_qpos[self.home_key_id].copy()
+
+    def task_index(self) -> ModelIndex:
+        """Body ids by name and the root's addresses, for the task."""
+        model = self.model
+        bodies = {model.body(i).name: i for i in range(model.nbody) if model.body(i).name}
+        return ModelIndex(self.root_qpos_adr, self.root_qvel_adr, bodies)
 
 
 def file_sha256(path: Path) -> str:
@@ -134,5 +143,6 @@ def index_scene(model: mujoco.MjModel, task: TaskConfig) -> Scene:
         joint_qpos_adr=model.jnt_qposadr[joint_ids].copy(),
         root_body_id=int(root),
         root_qpos_adr=int(model.jnt_qposadr[root_joint]),
+        root_qvel_adr=int(model.jnt_dofadr[root_joint]),
         home_key_id=int(key),
     )

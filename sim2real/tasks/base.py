@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -47,15 +47,56 @@ class EpisodeScore:
 DIVERGED_FITNESS = -1.0e6
 
 
-class Task(Protocol):
-    """Scores episodes from their root trajectories."""
+@dataclass(frozen=True)
+class SimState:
+    """The state of B simulations at one control step, as plain arrays.
 
-    def observe(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    Attributes:
+        qpos: (B, nq) generalized positions (free joints: position [m], quaternion w x y z).
+        qvel: (B, nv) generalized velocities (free joints: world linear [m/s], then local
+            angular [rad/s]).
+        xpos: (B, nbody, 3) world body positions [m].
+    """
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    xpos: np.ndarray
+
+    @classmethod
+    def of_data(cls, data: Any) -> SimState:
+        """The state of one MjData, as a batch of one."""
+        return cls(data.qpos[None], data.qvel[None], data.xpos[None])
+
+
+@dataclass(frozen=True)
+class ModelIndex:
+    """What a task needs to know of the model: body ids and the root joint's addresses."""
+
+    root_qpos_adr: int
+    root_qvel_adr: int
+    body_ids: dict[str, int] = field(default_factory=dict)
+
+
+class Task(Protocol):
+    """Observes and scores episodes; tasks see numpy arrays only, never MuJoCo."""
+
+    #: the observation features, in order (empty for open-loop controllers)
+    observation_names: tuple[str, ...]
+    #: whether ``fallen`` can end an episode (then it is simulated step by step)
+    ends_early: bool
+
+    def observe(self, state: SimState) -> np.ndarray:
         """Observation (B, n_obs) for closed-loop controllers; (B, 0) for open loop."""
         ...
 
-    def score(self, trajectory: RootTrajectory, diverged: np.ndarray) -> EpisodeScore:
-        """Fitness and metrics of B finished episodes."""
+    def fallen(self, state: SimState) -> np.ndarray:
+        """(B,) bool: the episode ends here (the character fell)."""
+        ...
+
+    def score(
+        self, trajectory: RootTrajectory, diverged: np.ndarray, fallen: np.ndarray
+    ) -> EpisodeScore:
+        """Fitness and metrics of B finished episodes; ``fallen`` marks those ended early."""
         ...
 
 
@@ -74,12 +115,27 @@ def heading(quat: np.ndarray) -> np.ndarray:
     return np.stack([hx / norm, hy / norm], axis=-1)
 
 
-def make_task(fitness: FitnessConfig) -> Task:
-    """The task named by ``[fitness] type``."""
+def make_task(
+    fitness: FitnessConfig, observations: tuple[str, ...], index: ModelIndex, where: str = ""
+) -> Task:
+    """The task named by ``[fitness] type``, observing ``observations`` (task.toml names).
+
+    Args:
+        where: the task.toml, named in errors.
+    """
+    from sim2real.tasks.ride import CyclistTask, SnowboarderTask
     from sim2real.tasks.spider import SpiderTask
 
     # "walk" is the spider's score under a name that fits any legged walker
-    tasks = {"spider": SpiderTask, "walk": SpiderTask}
+    tasks = {
+        "spider": SpiderTask,
+        "walk": SpiderTask,
+        "cyclist": CyclistTask,
+        "snowboarder": SnowboarderTask,
+    }
     if fitness.type not in tasks:
-        raise ConfigError(f"unknown fitness type {fitness.type!r}; valid types: {', '.join(tasks)}")
-    return tasks[fitness.type](fitness)
+        raise ConfigError(
+            f"{where}: [fitness] type: unknown fitness type {fitness.type!r}; "
+            f"valid types: {', '.join(tasks)}"
+        )
+    return tasks[fitness.type](fitness, observations, index, where)

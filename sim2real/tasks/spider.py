@@ -17,19 +17,48 @@ from __future__ import annotations
 import numpy as np
 
 from sim2real.config import FitnessConfig
-from sim2real.tasks.base import DIVERGED_FITNESS, EpisodeScore, RootTrajectory, heading, up_z
+from sim2real.errors import ConfigError
+from sim2real.tasks.base import (
+    DIVERGED_FITNESS,
+    EpisodeScore,
+    ModelIndex,
+    RootTrajectory,
+    SimState,
+    heading,
+    up_z,
+)
 
 
 class SpiderTask:
-    """Scores spider episodes from the torso trajectory."""
+    """Scores spider episodes from the torso trajectory; it observes nothing."""
 
-    def __init__(self, config: FitnessConfig) -> None:
+    observation_names: tuple[str, ...] = ()
+    ends_early = False
+
+    def __init__(
+        self,
+        config: FitnessConfig,
+        observations: tuple[str, ...] = (),
+        index: ModelIndex | None = None,
+        where: str = "",
+    ) -> None:
+        if observations:
+            raise ConfigError(
+                f"{where}: [controller] observations: the {config.type!r} task observes "
+                "nothing (its controller is open loop); remove the key or use another task"
+            )
         self.config = config
 
-    def observe(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-        return np.zeros((qpos.shape[0], 0))
+    def observe(self, state: SimState) -> np.ndarray:
+        return np.zeros((state.qpos.shape[0], 0))
 
-    def score(self, trajectory: RootTrajectory, diverged: np.ndarray) -> EpisodeScore:
+    def fallen(self, state: SimState) -> np.ndarray:
+        """Never ends an episode early: a flip is scored, not stopped."""
+        return np.zeros(state.qpos.shape[0], dtype=bool)
+
+    def score(
+        self, trajectory: RootTrajectory, diverged: np.ndarray, fallen: np.ndarray | None = None
+    ) -> EpisodeScore:
         pos, quat = trajectory.pos, trajectory.quat
         start_heading = heading(quat[:, 0])
         displacement = pos[:, -1, :2] - pos[:, 0, :2]

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from sim2real.sim.character import Character
+from sim2real.tasks.base import SimState
 
 #: how long the viewer's render thread needs to close its window [s]
 VIEWER_TEARDOWN_S = 0.5
@@ -82,9 +83,7 @@ class CandidateViewer:
                     if not viewer.is_running() or self._stop.is_set():
                         return
                     with viewer.lock():
-                        obs = self.character.task.observe(
-                            self.data.qpos[None], self.data.qvel[None]
-                        )
+                        obs = self.character.task.observe(SimState.of_data(self.data))
                         targets = self.character.controller.targets(
                             params[None], obs, np.array([k * cfg.control_dt])
                         )

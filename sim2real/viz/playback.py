@@ -22,6 +22,7 @@ from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import load_policy
 from sim2real.sim.character import Character, load_character, policy_params
 from sim2real.sim.terrain import check_terrain, terrain_names
+from sim2real.tasks.base import SimState
 
 #: how long the viewer's render thread needs to close its window [s]
 VIEWER_TEARDOWN_S = 0.5
@@ -59,7 +60,7 @@ class Playback:
     def control_step(self) -> None:
         """Targets from the policy, then one control period of physics."""
         cfg = self.character.config
-        obs = self.character.task.observe(self.data.qpos[None], self.data.qvel[None])
+        obs = self.character.task.observe(SimState.of_data(self.data))
         targets = self.character.controller.targets(
             self.params[None], obs, np.array([self.policy_time])
         )

@@ -1,0 +1,185 @@
+"""Riding tasks (paper, sections 7 and 8): the cyclist and the snowboarder.
+
+Both glide down an incline and are scored by how far they get before falling:
+
+    fitness = distance = length of the root's path on the floor (x, y) [m]
+
+A fall ends the episode (the simulation stops there and the path stops growing):
+
+- the root's up axis tilts so far that its world z drops below ``[fitness] fall_up_z``
+  (the bicycle lies over; the board stands on edge or turns over), or
+- ``[fitness] fall_body`` (e.g. the snowboarder's head) comes closer than
+  ``fall_height`` [m] to the root along the world z axis (the rider has collapsed).
+
+Observations are named features of the state, chosen in ``[controller] observations``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from sim2real.config import FitnessConfig
+from sim2real.errors import ConfigError
+from sim2real.tasks.base import (
+    DIVERGED_FITNESS,
+    EpisodeScore,
+    ModelIndex,
+    RootTrajectory,
+    SimState,
+    heading,
+)
+
+Feature = Callable[[SimState], np.ndarray]
+
+
+def rotation(quat: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices (columns: the body's x, y, z axes) of w x y z quaternions."""
+    w, x, y, z = np.moveaxis(quat, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], -1),
+            np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], -1),
+            np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=-1,
+    )
+
+
+class RideTask:
+    """Distance before falling, with named observation features (see the module docstring).
+
+    Args:
+        config: the ``[fitness]`` table.
+        observations: feature names, in the order the controller reads them.
+        index: body ids and the root joint's addresses.
+        where: the task.toml, named in errors.
+    """
+
+    #: bodies the features need; subclasses fill it
+    required_bodies: tuple[str, ...] = ()
+    ends_early = True
+
+    def __init__(
+        self,
+        config: FitnessConfig,
+        observations: tuple[str, ...],
+        index: ModelIndex,
+        where: str = "",
+    ) -> None:
+        self.config, self.index = config, index
+        needed = set(self.required_bodies) | ({config.fall_body} if config.fall_body else set())
+        missing = sorted(b for b in needed if b not in index.body_ids)
+        if missing:
+            raise ConfigError(
+                f"{where}: the {config.type!r} task needs bodies named {', '.join(missing)} "
+                "in the model; rename the bodies or fix [fitness] fall_body"
+            )
+        features = self.features()
+        unknown = [name for name in observations if name not in features]
+        if unknown:
+            raise ConfigError(
+                f"{where}: [controller] observations: unknown feature(s) {', '.join(unknown)} "
+                f"for the {config.type!r} task; valid: {', '.join(features)}"
+            )
+        self.observation_names = tuple(observations)
+        self._observe = [features[name] for name in observations]
+
+    # --- state helpers -----------------------------------------------------------------
+
+    def _root_quat(self, state: SimState) -> np.ndarray:
+        adr = self.index.root_qpos_adr
+        return state.qpos[:, adr + 3 : adr + 7]
+
+    def _root_axes(self, state: SimState) -> np.ndarray:
+        return rotation(self._root_quat(state))
+
+    def _roll(self, state: SimState) -> np.ndarray:
+        """Lean [rad] of the root about its forward axis: asin of its y axis' world z."""
+        return np.arcsin(np.clip(self._root_axes(state)[:, 2, 1], -1.0, 1.0))
+
+    def _roll_rate(self, state: SimState) -> np.ndarray:
+        """Angular velocity [rad/s] about the root's own forward (x) axis."""
+        return state.qvel[:, self.index.root_qvel_adr + 3]
+
+    def _speed(self, state: SimState) -> np.ndarray:
+        """Root speed on the floor plane [m/s]."""
+        adr = self.index.root_qvel_adr
+        return np.hypot(state.qvel[:, adr], state.qvel[:, adr + 1])
+
+    def _across(self, body: str) -> Feature:
+        """Offset [m] of ``body`` from the root along the root's y axis (across it)."""
+        body_id = self.index.body_ids[body]
+        adr = self.index.root_qpos_adr
+
+        def feature(state: SimState) -> np.ndarray:
+            offset = state.xpos[:, body_id] - state.qpos[:, adr : adr + 3]
+            return np.einsum("bi,bi->b", offset, self._root_axes(state)[:, :, 1])
+
+        return feature
+
+    def features(self) -> dict[str, Feature]:
+        """The observation features this task offers, by name."""
+        return {"speed": self._speed}
+
+    # --- Task protocol -----------------------------------------------------------------
+
+    def observe(self, state: SimState) -> np.ndarray:
+        if not self._observe:
+            return np.zeros((state.qpos.shape[0], 0))
+        return np.stack([feature(state) for feature in self._observe], axis=1)
+
+    def fallen(self, state: SimState) -> np.ndarray:
+        fell = self._root_axes(state)[:, 2, 2] < self.config.fall_up_z
+        if self.config.fall_body:
+            body = state.xpos[:, self.index.body_ids[self.config.fall_body], 2]
+            root = state.qpos[:, self.index.root_qpos_adr + 2]
+            fell |= body - root < self.config.fall_height
+        return fell
+
+    def score(
+        self, trajectory: RootTrajectory, diverged: np.ndarray, fallen: np.ndarray
+    ) -> EpisodeScore:
+        xy = trajectory.pos[..., :2]
+        distance = np.sum(np.linalg.norm(np.diff(xy, axis=1), axis=-1), axis=1)
+        start_heading = heading(trajectory.quat[:, 0])
+        displacement = xy[:, -1] - xy[:, 0]
+        lateral = np.abs(
+            displacement[:, 0] * start_heading[:, 1] - displacement[:, 1] * start_heading[:, 0]
+        )
+        diverged = np.asarray(diverged, dtype=bool)
+        return EpisodeScore(
+            fitness=np.where(diverged, DIVERGED_FITNESS, distance),
+            distance=np.where(diverged, 0.0, distance),
+            lateral=np.where(diverged, 0.0, lateral),
+            fell=np.asarray(fallen, dtype=bool) | diverged,
+            diverged=diverged,
+        )
+
+
+class CyclistTask(RideTask):
+    """The cyclist (section 8): ``lean`` [rad], ``lean_rate`` [rad/s], ``speed`` [m/s]."""
+
+    def features(self) -> dict[str, Feature]:
+        return {"lean": self._roll, "lean_rate": self._roll_rate, "speed": self._speed}
+
+
+class SnowboarderTask(RideTask):
+    """The snowboarder (section 7).
+
+    Features: ``head_across`` and ``hip_across`` (the head's and the pelvis' offsets
+    across the board, relative to it [m], as in the paper), ``edge`` (the board's roll
+    [rad]), ``edge_rate`` [rad/s] and ``speed`` [m/s].
+    """
+
+    required_bodies = ("head", "pelvis")
+
+    def features(self) -> dict[str, Feature]:
+        return {
+            "head_across": self._across("head"),
+            "hip_across": self._across("pelvis"),
+            "edge": self._roll,
+            "edge_rate": self._roll_rate,
+            "speed": self._speed,
+        }
