@@ -151,7 +151,16 @@ class ControllerConfig:
 
 @dataclass(frozen=True)
 class AnnealConfig:
-    """The annealing schedule of the paper's section 5 and its step sizes."""
+    """The annealing schedule of the paper's section 5, its step sizes, and the starts.
+
+    Attributes:
+        episodes_per_candidate: each candidate rides this many episodes from different
+            starts; its fitness is their mean (1: the home keyframe only).
+        start_heading_rad, start_lateral_m, start_speed: the starts are drawn once per run
+            from its seed: a turn in [-x, x] [rad], a shift across the floor (world y) in
+            [-x, x] [m], a speed [m/s] from the range (None: the home speed). The first
+            episode always starts from the home keyframe itself.
+    """
 
     t_initial: float
     t_final: float
@@ -159,6 +168,10 @@ class AnnealConfig:
     moves_per_iteration: int
     fitness_scale: float
     step: dict[str, float]
+    episodes_per_candidate: int = 1
+    start_heading_rad: float = 0.0
+    start_lateral_m: float = 0.0
+    start_speed: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -311,6 +324,10 @@ def load_task(folder: Path) -> TaskConfig:
         moves_per_iteration=ann.integer("moves_per_iteration", 4, low=1),
         fitness_scale=ann.number("fitness_scale", 0.05, positive=True),
         step=step,
+        episodes_per_candidate=ann.integer("episodes_per_candidate", 1, low=1),
+        start_heading_rad=math.radians(ann.number("start_heading_deg", 0.0, low=0.0, high=180.0)),
+        start_lateral_m=ann.number("start_lateral_m", 0.0, low=0.0),
+        start_speed=ann.pair("start_speed") if "start_speed" in ann.data else None,
     )
     if anneal.rate >= 1.0:
         raise ConfigError(f"{ann.where('rate')}: must be < 1 so that T decreases")

@@ -33,6 +33,8 @@ from sim2real.anneal.schedule import Schedule
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import save_policy
 from sim2real.sim.character import Character, load_character, make_policy, make_runner
+from sim2real.sim.rollout import EpisodeRunner
+from sim2real.sim.start import StartOffsets, training_starts
 
 CSV_COLUMNS = (
     "iteration",
@@ -165,6 +167,19 @@ def resume_anneal(run_dir: Path, progress: bool = True) -> RunSummary:
     return run_anneal(settings, progress, resume=(state, counters))
 
 
+def _ride_candidates(
+    runner: EpisodeRunner, candidates: np.ndarray, seconds: float, starts: StartOffsets | None
+) -> tuple[np.ndarray, int]:
+    """Each candidate's fitness (the mean over the run's starts) and the diverged count."""
+    if starts is None:
+        score = runner.run(candidates, seconds).score
+        return score.fitness, int(score.diverged.sum())
+    per = len(starts.yaw)
+    params = np.repeat(candidates, per, axis=0)
+    score = runner.run(params, seconds, start=starts.tile(len(candidates))).score
+    return score.fitness.reshape(-1, per).mean(axis=1), int(score.diverged.sum())
+
+
 def run_anneal(
     settings: AnnealSettings,
     progress: bool = True,
@@ -185,7 +200,9 @@ def run_anneal(
             "parameters"
         )
     n_candidates = max(1, int(settings.candidates))
-    runner = make_runner(character, n_candidates, settings.threads)
+    starts = training_starts(character.config.anneal, settings.seed)
+    per_candidate = 1 if starts is None else len(starts.yaw)
+    runner = make_runner(character, n_candidates * per_candidate, settings.threads)
     x0 = character.controller.initial_params(np.random.default_rng([settings.seed, 0]))
     annealer = Annealer(
         space, step_constants(character), schedule, settings.seed, x0, settings.iterations
@@ -282,9 +299,9 @@ def run_anneal(
             candidates = annealer.ask(n_candidates)
             if viewer is not None and viewer.window_open:
                 viewer.show(candidates[0])
-            episodes = runner.run(candidates, seconds)
-            diverged += int(episodes.score.diverged.sum())
-            rows = annealer.tell(episodes.score.fitness)
+            fitness, n_diverged = _ride_candidates(runner, candidates, seconds, starts)
+            diverged += n_diverged
+            rows = annealer.tell(fitness)
             if rows[0].iteration == 0:
                 initial_fitness = rows[0].fitness
             _write_rows(writer, rows)

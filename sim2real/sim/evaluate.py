@@ -132,7 +132,7 @@ def evaluate_policy(
     steps = np.zeros(trials)
     for character, rows in groups:
         runner = _runner(character, len(rows), threads, passive)
-        start = StartOffsets(starts.yaw[rows], starts.roll[rows], starts.speed[rows])
+        start = starts.take(rows)
         batch = runner.run(np.repeat(params[None], len(rows), axis=0), seconds, noise[rows], start)
         for key in results:
             results[key][rows] = getattr(batch.score, key)

@@ -22,6 +22,9 @@ TerrainBuilder = Callable[[mujoco.MjSpec, TomlTable, np.random.Generator], None]
 
 _BUMP_RGBA = (0.45, 0.4, 0.35, 1.0)
 _OBSTACLE_RGBA = (0.55, 0.35, 0.3, 1.0)
+#: terrain geoms meet contype 1 (bodies) and contype 2 (a board whose snow contacts are
+#: explicit pairs with the floor, see models/snowboarder)
+_CONAFFINITY = 3
 
 
 def _flat(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator) -> None:
@@ -53,6 +56,7 @@ def _rough(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator) -> 
             size=[radii[i], 0.0, 0.0],
             pos=[xy[i, 0], xy[i, 1], heights[i] - radii[i]],
             rgba=_BUMP_RGBA,
+            conaffinity=_CONAFFINITY,
         )
 
 
@@ -87,6 +91,7 @@ def _obstacles(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator)
             pos=[xy[0], xy[1], half_z],
             quat=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)],
             rgba=_OBSTACLE_RGBA,
+            conaffinity=_CONAFFINITY,
         )
     for i in range(spheres):
         xy = place()
@@ -98,6 +103,7 @@ def _obstacles(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator)
             size=[r, 0.0, 0.0],
             pos=[xy[0], xy[1], above - r],
             rgba=_OBSTACLE_RGBA,
+            conaffinity=_CONAFFINITY,
         )
 
 
