@@ -31,6 +31,9 @@
         <joint axis="1 0 0" range="-1.0 1.0" damping="5.0"/>
       </default>
     </default>
+    <default class="snow">
+      <pair condim="3" friction="0.03 0.8 0.005 0.0001 0.0001"/>
+    </default>
     <default class="board">
       <!-- the board's running surface: contacts with the snow come only from the explicit
            pairs below (contype 2 does not meet the floor's conaffinity 1); bumps (conaffinity 3)
@@ -47,9 +50,14 @@
       <camera name="chase" pos="-4.0 -2.0 1.8" xyaxes="0.45 -0.89 0 0.3 0.15 0.94" mode="trackcom"/>
       <geom name="deck" type="box" size="0.66 0.13 0.0075" pos="0 0 0.0235" mass="3.5"
             contype="0" conaffinity="0" rgba="0.85 0.3 0.1 1"/>
-      <geom name="edge_toe" class="board" fromto="-0.66 0.11 0.008 0.66 0.11 0.008" mass="0.15"/>
+      <!-- each edge is two capsules that meet at the waist, 2.5 cm narrower than the tips: a
+           sidecut of radius L^2 / (8 depth) = 1.32^2 / 0.2 = 8.7 m, so that a board on its edge
+           carves an arc toward that edge instead of sliding straight -->
+      <geom name="toe_nose" class="board" fromto="0 0.10 0.008 0.66 0.125 0.008" mass="0.075"/>
+      <geom name="toe_tail" class="board" fromto="-0.66 0.125 0.008 0 0.10 0.008" mass="0.075"/>
       <geom name="base" class="board" fromto="-0.66 0.00 0.008 0.66 0.00 0.008" mass="0.15"/>
-      <geom name="edge_heel" class="board" fromto="-0.66 -0.11 0.008 0.66 -0.11 0.008" mass="0.15"/>
+      <geom name="heel_nose" class="board" fromto="0 -0.10 0.008 0.66 -0.125 0.008" mass="0.075"/>
+      <geom name="heel_tail" class="board" fromto="-0.66 -0.125 0.008 0 -0.10 0.008" mass="0.075"/>
       <!-- the nose and tail turn up, so that the board rides onto bumps instead of stubbing -->
       <geom name="nose" class="board" type="box" size="0.06 0.12 0.006" pos="0.715 0 0.03"
             euler="0 -0.6 0" mass="0.05"/>
@@ -100,15 +108,17 @@
 
   <equality>
     <!-- the front binding: the right foot is welded to the board where it stands at home -->
-    <weld name="front_binding" body1="R_foot" body2="board" solref="0.005 1"/>
+    <weld name="front_binding" body1="R_foot" body2="board" solref="0.004 1" solimp="0.99 0.999 0.001"/>
   </equality>
 
   <contact>
     <!-- board on snow: low friction along the board (the capsule's axis, the contact's first
          tangent), high across it (the edges bite): mu = 0.03 along, 0.8 across -->
-    <pair name="snow_toe" geom1="edge_toe" geom2="floor" condim="3" friction="0.03 0.8 0.005 0.0001 0.0001"/>
-    <pair name="snow_base" geom1="base" geom2="floor" condim="3" friction="0.03 0.8 0.005 0.0001 0.0001"/>
-    <pair name="snow_heel" geom1="edge_heel" geom2="floor" condim="3" friction="0.03 0.8 0.005 0.0001 0.0001"/>
+    <pair name="snow_toe_nose" geom1="toe_nose" geom2="floor" class="snow"/>
+    <pair name="snow_toe_tail" geom1="toe_tail" geom2="floor" class="snow"/>
+    <pair name="snow_base" geom1="base" geom2="floor" class="snow"/>
+    <pair name="snow_heel_nose" geom1="heel_nose" geom2="floor" class="snow"/>
+    <pair name="snow_heel_tail" geom1="heel_tail" geom2="floor" class="snow"/>
     <exclude body1="board" body2="L_shin"/>
     <exclude body1="board" body2="R_foot"/>
   </contact>

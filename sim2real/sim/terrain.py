@@ -1,4 +1,5 @@
-"""Terrains, composed into a scene with MjSpec: flat, rough (buried bumps), obstacles.
+"""Terrains, composed into a scene with MjSpec: flat, rough (buried bumps), obstacles,
+slope (another incline) and rolling (a smooth random heightfield).
 
 Each terrain is a function ``(spec, params, seed) -> None`` that adds static geoms
 to the scene's worldbody. Parameters come from the task's ``[terrain.<name>]``
@@ -107,10 +108,76 @@ def _obstacles(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator)
         )
 
 
+def _slope(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator) -> None:
+    """Another incline: gravity tilted by an angle drawn from ``degrees``, downhill along +x.
+
+    The floor stays a plane (the characters' contact pairs name it); only the direction
+    of gravity changes, as in the riding scenes' own incline.
+    """
+    low, high = params.pair("degrees", (1.0, 6.0))
+    if low < -45.0 or high > 45.0:
+        raise ConfigError(f"{params.where('degrees')}: keep the incline within [-45, 45] degrees")
+    angle = np.radians(rng.uniform(low, high))
+    g = float(np.linalg.norm(spec.option.gravity)) or 9.81
+    spec.option.gravity = [g * np.sin(angle), 0.0, -g * np.cos(angle)]
+
+
+def _rolling(spec: mujoco.MjSpec, params: TomlTable, rng: np.random.Generator) -> None:
+    """A smooth random heightfield: a sum of ``waves`` plane waves of random direction,
+    wavelength in ``wavelength`` [m] and phase, scaled so that its peak-to-peak height is
+    ``height`` [m], over ``area`` [m] around ``center``, resting on the floor. Within
+    ``flat_start`` [m] of the origin (where characters start) it is flat, and it rises to
+    its full height over the next ``flat_start`` metres.
+    """
+    area = params.vector2("area", (20.0, 20.0), positive=True)
+    center = params.vector2("center", (0.0, 0.0))
+    height = params.number("height", 0.1, positive=True)
+    wavelength = params.pair("wavelength", (2.0, 8.0))
+    waves = params.integer("waves", 6, low=1)
+    resolution = params.number("resolution", 0.1, positive=True)
+    flat_start = params.number("flat_start", 3.0, low=0.0)
+    if wavelength[0] <= 0.0:
+        raise ConfigError(f"{params.where('wavelength')}: wavelengths are > 0 m")
+    ncol = max(2, round(area[0] / resolution) + 1)
+    nrow = max(2, round(area[1] / resolution) + 1)
+    x = np.linspace(-area[0] / 2, area[0] / 2, ncol)
+    y = np.linspace(-area[1] / 2, area[1] / 2, nrow)
+    xx, yy = np.meshgrid(x, y)
+    z = np.zeros_like(xx)
+    for _ in range(waves):
+        direction = rng.uniform(0.0, 2.0 * np.pi)
+        k = 2.0 * np.pi / rng.uniform(*wavelength)
+        phase = rng.uniform(0.0, 2.0 * np.pi)
+        z += np.sin(k * (np.cos(direction) * xx + np.sin(direction) * yy) + phase)
+    z = (z - z.min()) / max(float(np.ptp(z)), 1e-12)
+    if flat_start > 0.0:
+        r = np.hypot(xx + center[0], yy + center[1])
+        ramp = np.clip(r / flat_start - 1.0, 0.0, 1.0)
+        z *= ramp * ramp * (3.0 - 2.0 * ramp)
+    # rows run along y, columns along x; MuJoCo reads the elevation in [0, 1] times size[2]
+    spec.add_hfield(
+        name="rolling",
+        size=[area[0] / 2, area[1] / 2, height, 0.05],
+        nrow=nrow,
+        ncol=ncol,
+        userdata=z.ravel().tolist(),
+    )
+    spec.worldbody.add_geom(
+        name="rolling",
+        type=mujoco.mjtGeom.mjGEOM_HFIELD,
+        hfieldname="rolling",
+        pos=[center[0], center[1], 0.0],
+        rgba=_BUMP_RGBA,
+        conaffinity=_CONAFFINITY,
+    )
+
+
 TERRAINS: dict[str, TerrainBuilder] = {
     "flat": _flat,
     "rough": _rough,
     "obstacles": _obstacles,
+    "slope": _slope,
+    "rolling": _rolling,
 }
 
 

@@ -1,0 +1,81 @@
+"""Riding tasks: features, falls and the distance-before-falling score, on plain arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim2real.config import FitnessConfig
+from sim2real.errors import ConfigError
+from sim2real.tasks import RootTrajectory
+from sim2real.tasks.base import ModelIndex, SimState
+from sim2real.tasks.ride import CyclistTask, SnowboarderTask, rotation
+
+INDEX = ModelIndex(root_qpos_adr=0, root_qvel_adr=0, body_ids={"board": 1, "head": 2, "pelvis": 3})
+CYCLIST = FitnessConfig("cyclist", fall_up_z=0.77)
+BOARD = FitnessConfig("snowboarder", fall_up_z=0.5, fall_body="head", fall_height=1.0)
+
+
+def _roll_quat(angle: float) -> np.ndarray:
+    return np.array([np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0])
+
+
+def _state(quat: np.ndarray, qvel: np.ndarray, head=(0.0, 0.0, 1.6), hip=(0.0, 0.0, 0.9)):
+    qpos = np.concatenate([[0.0, 0.0, 0.0], quat])[None]
+    xpos = np.zeros((1, 4, 3))
+    xpos[0, 2], xpos[0, 3] = head, hip
+    return SimState(qpos, np.asarray(qvel, dtype=float)[None], xpos)
+
+
+def test_rotation_columns_are_the_body_axes() -> None:
+    yaw = np.array([np.cos(0.25), 0.0, 0.0, np.sin(0.25)])  # 0.5 rad about z
+    axes = rotation(yaw)
+    assert np.allclose(axes[:, 0], [np.cos(0.5), np.sin(0.5), 0.0])
+    assert np.allclose(axes[:, 2], [0.0, 0.0, 1.0])
+
+
+def test_cyclist_features_lean_rate_and_speed() -> None:
+    task = CyclistTask(CYCLIST, ("lean", "lean_rate", "speed"), INDEX)
+    obs = task.observe(_state(_roll_quat(0.1), [3.0, 4.0, 0.0, 0.7, 0.0, 0.0]))
+    assert obs.shape == (1, 3)
+    assert np.allclose(obs[0], [0.1, 0.7, 5.0])
+
+
+def test_cyclist_falls_past_its_lean_limit() -> None:
+    task = CyclistTask(CYCLIST, ("lean",), INDEX)
+    upright = _state(_roll_quat(0.6), np.zeros(6))  # cos 0.6 = 0.83 > 0.77
+    over = _state(_roll_quat(0.8), np.zeros(6))  # cos 0.8 = 0.70
+    assert not task.fallen(upright)[0] and task.fallen(over)[0]
+
+
+def test_snowboarder_features_across_the_board() -> None:
+    task = SnowboarderTask(BOARD, ("head_across", "hip_across", "edge"), INDEX)
+    # the board rolled by 0.2 rad: its y axis points (0, cos, sin); the head is 0.1 m across
+    state = _state(_roll_quat(0.2), np.zeros(6), head=(0.0, 0.1, 1.6), hip=(0.0, -0.05, 0.9))
+    head, hip, edge = task.observe(state)[0]
+    assert head == pytest.approx(0.1 * np.cos(0.2) + 1.6 * np.sin(0.2))
+    assert hip == pytest.approx(-0.05 * np.cos(0.2) + 0.9 * np.sin(0.2))
+    assert edge == pytest.approx(0.2)
+
+
+def test_snowboarder_falls_when_the_head_drops_or_the_board_turns_over() -> None:
+    task = SnowboarderTask(BOARD, ("speed",), INDEX)
+    assert not task.fallen(_state(_roll_quat(0.0), np.zeros(6)))[0]
+    assert task.fallen(_state(_roll_quat(0.0), np.zeros(6), head=(0.0, 0.0, 0.9)))[0]
+    assert task.fallen(_state(_roll_quat(1.2), np.zeros(6)))[0]
+
+
+def test_distance_is_the_path_length_and_falls_are_reported() -> None:
+    task = CyclistTask(CYCLIST, ("lean",), INDEX)
+    path = np.array([[0, 0, 0.35], [3, 4, 0.35], [6, 8, 0.35], [6, 8, 0.35]], dtype=float)
+    traj = RootTrajectory(pos=path[None], quat=np.tile([1.0, 0, 0, 0], (1, 4, 1)))
+    score = task.score(traj, np.zeros(1, dtype=bool), np.ones(1, dtype=bool))
+    assert score.distance[0] == pytest.approx(10.0) and score.fitness[0] == pytest.approx(10.0)
+    assert score.fell[0] and score.lateral[0] == pytest.approx(8.0)
+
+
+def test_unknown_feature_and_missing_body_are_named() -> None:
+    with pytest.raises(ConfigError, match="unknown feature.*wobble.*valid: lean, lean_rate"):
+        CyclistTask(CYCLIST, ("lean", "wobble"), INDEX, "task.toml")
+    with pytest.raises(ConfigError, match="needs bodies named head, pelvis"):
+        SnowboarderTask(BOARD, ("speed",), ModelIndex(0, 0, {"board": 1}), "task.toml")
