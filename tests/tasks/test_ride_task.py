@@ -75,7 +75,7 @@ def test_distance_is_the_path_length_and_falls_are_reported() -> None:
 
 
 def test_unknown_feature_and_missing_body_are_named() -> None:
-    with pytest.raises(ConfigError, match="unknown feature.*wobble.*valid: lean, lean_rate"):
+    with pytest.raises(ConfigError, match=r"unknown feature.*wobble.*valid: lean, lean_rate"):
         CyclistTask(CYCLIST, ("lean", "wobble"), INDEX, "task.toml")
     with pytest.raises(ConfigError, match="needs bodies named head, pelvis"):
         SnowboarderTask(BOARD, ("speed",), ModelIndex(0, 0, {"board": 1}), "task.toml")
