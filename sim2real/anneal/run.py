@@ -167,7 +167,7 @@ def resume_anneal(run_dir: Path, progress: bool = True) -> RunSummary:
     return run_anneal(settings, progress, resume=(state, counters))
 
 
-def _ride_candidates(
+def ride_candidates(
     runner: EpisodeRunner, candidates: np.ndarray, seconds: float, starts: StartOffsets | None
 ) -> tuple[np.ndarray, int]:
     """Each candidate's fitness (the mean over the run's starts) and the diverged count."""
@@ -299,7 +299,7 @@ def run_anneal(
             candidates = annealer.ask(n_candidates)
             if viewer is not None and viewer.window_open:
                 viewer.show(candidates[0])
-            fitness, n_diverged = _ride_candidates(runner, candidates, seconds, starts)
+            fitness, n_diverged = ride_candidates(runner, candidates, seconds, starts)
             diverged += n_diverged
             rows = annealer.tell(fitness)
             if rows[0].iteration == 0:

@@ -23,6 +23,7 @@ import numpy as np
 
 from sim2real.characters import character_dir
 from sim2real.controllers.hold import HoldController
+from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import load_policy
 from sim2real.sim.character import Character, load_character, make_runner, policy_params
 from sim2real.sim.rollout import EpisodeRunner
@@ -109,6 +110,12 @@ def evaluate_policy(
         params = np.zeros(0)
         flat = load_character(name, "flat", 0)
     else:
+        if not Path(source).is_file() and not str(source).endswith(".json"):
+            raise ConfigError(
+                f"{source}: not a policy file; pass a policy.json (e.g. "
+                f"models/{source}/policy.json), or add --passive to run {source}'s passive "
+                "baseline"
+            )
         policy = load_policy(Path(source))
         name = policy.character
         flat = load_character(name, "flat", 0)

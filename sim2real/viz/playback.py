@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -129,16 +130,30 @@ class Playback:
         elif kind == "seed":
             self.load(self.terrain, value)
 
-    def view(self, seconds: float | None = None) -> None:
-        """Real-time playback in the MuJoCo viewer until closed (or ``seconds`` pass)."""
+    def view(
+        self,
+        seconds: float | None = None,
+        on_frame: Callable[[Any, Playback], None] | None = None,
+    ) -> None:
+        """Real-time playback in the MuJoCo viewer until closed (or ``seconds`` pass).
+
+        Args:
+            on_frame: called as ``on_frame(viewer_handle, self)`` every frame, under the
+                viewer's lock, before ``sync`` copies the perturbation into the data: a
+                script can push the character through ``viewer_handle.perturb`` exactly as
+                a Ctrl + right-drag does; setting ``self.request = ("quit", None)`` ends
+                the playback.
+        """
         try:
-            self._view_loop(seconds)
+            self._view_loop(seconds, on_frame)
         finally:
             # the viewer tears its window down on its own render thread; leaving the
             # interpreter before that finishes crashes inside GLFW (seen under Xvfb)
             time.sleep(VIEWER_TEARDOWN_S)
 
-    def _view_loop(self, seconds: float | None) -> None:
+    def _view_loop(
+        self, seconds: float | None, on_frame: Callable[[Any, Playback], None] | None
+    ) -> None:
         import mujoco.viewer
 
         dt = self.character.config.control_dt
@@ -152,6 +167,8 @@ class Playback:
                 while viewer.is_running():
                     if seconds is not None and time.monotonic() - started >= seconds:
                         return
+                    if self.request is not None and self.request[0] == "quit":
+                        return
                     if self.request is not None and self.request[0] != "reset":
                         break  # a new scene needs a new viewer
                     with viewer.lock():
@@ -159,6 +176,8 @@ class Playback:
                             self.apply_request()
                         if not self.paused:
                             self.control_step()
+                        if on_frame is not None:
+                            on_frame(viewer, self)
                     viewer.sync()  # brings the mouse perturbation into the simulation
                     tick += dt
                     time.sleep(max(0.0, tick - time.monotonic()))

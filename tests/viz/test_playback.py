@@ -78,6 +78,46 @@ def test_the_viewer_opens_under_xvfb() -> None:
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian's xvfb)")
+def test_a_push_through_the_viewer_moves_the_spider_and_the_gait_goes_on(tmp_path: Path) -> None:
+    """The viewer's perturbation (double-click + Ctrl + right-drag, set through its API)
+    pulls the walking spider 0.4 m to its left for 1 s; then it is let go."""
+    import json
+
+    import imageio.v2 as imageio
+
+    fbdir = tmp_path / "fb"
+    fbdir.mkdir()
+    screenshot = tmp_path / "push_in_viewer.png"
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    result = subprocess.run(
+        [
+            "xvfb-run",
+            "-a",
+            "-s",
+            f"-screen 0 1280x720x24 -fbdir {fbdir}",
+            sys.executable,
+            str(Path(__file__).with_name("push_in_viewer.py")),
+            str(screenshot),
+            str(fbdir),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr
+    log = json.loads(result.stdout.strip().splitlines()[-1])
+    start, end, final = (np.array(log[k]) for k in ("start_xyz", "end_xyz", "final_xyz"))
+    assert log["max_force_n"] > 1.0  # the drag became a force on the torso
+    assert end[1] - start[1] > 0.2  # pulled toward the held mouse, 0.4 m to the left
+    assert log["ctrl_changes_after_push"] > 50  # the controller kept acting every step
+    assert final[0] - end[0] > 0.2  # and, let go, the spider walks on
+    image = imageio.imread(screenshot)
+    assert image.shape[2] == 3 and image.std() > 10  # a real frame, not a blank screen
+    print(f"screenshot of the viewer during the push: {screenshot}")
+
+
 def test_live_annealing_refreshes_the_plot_and_a_clip(tmp_path: Path) -> None:
     import imageio.v2 as imageio
 
