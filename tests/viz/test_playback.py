@@ -197,6 +197,98 @@ def test_visual_web_annealing_writes_what_the_page_shows(tmp_path: Path) -> None
     assert (out / "live" / "anneal.png").is_file() and (out / "live" / "best.mp4").is_file()
 
 
+def _wait_for_url(process: subprocess.Popen, timeout: float = 60.0) -> str:
+    """The page's URL, from the run's 'visual annealing at URL' line on stderr."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    assert process.stderr is not None
+    while time.monotonic() < deadline:
+        line = process.stderr.readline()
+        if "visual annealing at " in line:
+            return line.split("visual annealing at ", 1)[1].strip()
+        if not line and process.poll() is not None:
+            break
+    raise AssertionError("the run never printed its page's URL")
+
+
+def test_the_web_page_updates_while_the_run_goes_on(tmp_path: Path) -> None:
+    """A client polls the live page of a running `anneal --visual web` and sees it move;
+    with Chromium installed it also screenshots the page (headless)."""
+    import json
+    import time
+    import urllib.request
+
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sim2real",
+            "anneal",
+            "spider",
+            "--iterations",
+            "3000",
+            "--episode-seconds",
+            "1",
+            "--visual",
+            "web",
+            "--port",
+            "0",
+            "--live-every",
+            "50",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        url = _wait_for_url(process)
+        assert url.startswith("http://127.0.0.1:")
+        html = urllib.request.urlopen(url, timeout=10).read().decode()
+        assert "annealing spider" in html and "status.json" in html
+
+        def status() -> dict:
+            return json.loads(urllib.request.urlopen(url + "status.json", timeout=10).read())
+
+        seen = [status()]
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and (
+            len({s["iteration"] for s in seen}) < 3 or seen[-1]["plot_stamp"] == 0
+        ):
+            time.sleep(0.5)
+            seen.append(status())
+        iterations = [s["iteration"] for s in seen]
+        assert iterations == sorted(iterations) and len(set(iterations)) >= 3  # it moves on
+        assert seen[-1]["plot_stamp"] > 0 and seen[-1]["total"] == 3000
+        plot = urllib.request.urlopen(url + "anneal.png", timeout=10).read()
+        assert plot[:8] == b"\x89PNG\r\n\x1a\n"
+        browser = shutil.which("chromium") or shutil.which("chromium-browser")
+        if browser:
+            shot = tmp_path / "live_page.png"
+            subprocess.run(
+                [
+                    browser,
+                    "--headless",
+                    "--no-sandbox",
+                    "--disable-gpu",
+                    "--hide-scrollbars",
+                    "--window-size=1280,640",
+                    "--virtual-time-budget=4000",
+                    f"--screenshot={shot}",
+                    url,
+                ],
+                capture_output=True,
+                timeout=120,
+            )
+            assert shot.stat().st_size > 10_000
+            print(f"headless Chromium screenshot of the live page: {shot}")
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+
+
 def test_visual_window_needs_a_display(monkeypatch, tmp_path: Path) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
