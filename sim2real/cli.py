@@ -282,9 +282,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from sim2real.cli_deploy import add_deploy_parsers
     from sim2real.cli_hw import add_hw_parser
+    from sim2real.cli_import import add_import_parser
 
     add_deploy_parsers(sub)
     add_hw_parser(sub)
+    add_import_parser(sub)
     return parser
 
 
@@ -559,6 +561,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "export": lambda: _export(args),
         "deploy": lambda: _deploy(args),
         "hw": lambda: _hw(args),
+        "import-x3d": lambda: args.run(args),
     }
     try:
         return commands[args.command]()
