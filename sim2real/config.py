@@ -171,6 +171,24 @@ class FitnessConfig:
 
 
 @dataclass(frozen=True)
+class UrdfConfig:
+    """The servo model given to a URDF model's limited joints (URDF has no actuators).
+
+    Defaults: the spider's Dynamixel XL430-W250 (models/spider/README.md).
+
+    Attributes:
+        kp: position gain [N·m/rad]. kv: damping gain [N·m·s/rad].
+        force: torque limit [N·m] of joints whose URDF ``<limit effort>`` is 0.
+        armature: reflected rotor inertia [kg·m²] added to every actuated joint.
+    """
+
+    kp: float = 5.16
+    kv: float = 0.26
+    force: float = 1.4
+    armature: float = 0.0053
+
+
+@dataclass(frozen=True)
 class TaskConfig:
     """Everything a character's task.toml says, validated.
 
@@ -197,6 +215,7 @@ class TaskConfig:
     fitness: FitnessConfig
     init_noise_rad: float
     terrains: dict[str, dict[str, Any]] = field(default_factory=dict)
+    urdf: UrdfConfig | None = None
 
     @property
     def n_substeps(self) -> int:
@@ -301,6 +320,8 @@ def load_task(folder: Path) -> TaskConfig:
     init_noise = ev.number("init_noise_rad", 0.0, low=0.0)
     ev.finish()
 
+    urdf = _urdf_config(root.table("urdf", required=False), model_file)
+
     terrain_table = root.table("terrain", required=False)
     terrains = {key: dict(value) for key, value in terrain_table.data.items()}
     for key, value in terrains.items():
@@ -325,4 +346,25 @@ def load_task(folder: Path) -> TaskConfig:
         fitness=fitness,
         init_noise_rad=init_noise,
         terrains=terrains,
+        urdf=urdf,
     )
+
+
+def _urdf_config(table: TomlTable, model_file: Path) -> UrdfConfig | None:
+    """``[urdf]``: servo gains for a ``.urdf`` model; refused for an MJCF one."""
+    if model_file.suffix.lower() != ".urdf":
+        if table.data:
+            raise ConfigError(
+                f"{table.path}: [urdf] applies only to a .urdf model; "
+                f"{model_file.name} has its actuators in the MJCF"
+            )
+        return None
+    default = UrdfConfig()
+    config = UrdfConfig(
+        kp=table.number("kp", default.kp, positive=True),
+        kv=table.number("kv", default.kv, low=0.0),
+        force=table.number("force", default.force, positive=True),
+        armature=table.number("armature", default.armature, low=0.0),
+    )
+    table.finish()
+    return config

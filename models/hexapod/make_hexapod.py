@@ -116,12 +116,22 @@ def build() -> None:
         if not meshes:
             radius, length = FEMUR
             femur = add(
-                "cylinder", f"{leg}_femur", "femur", femur_at, femur_rot, radius=radius,
+                "cylinder",
+                f"{leg}_femur",
+                "femur",
+                femur_at,
+                femur_rot,
+                radius=radius,
                 depth=length,
             )
             tibia = add(
-                "cylinder", f"{leg}_tibia", "tibia", tibia_at, tibia_rot,
-                radius=TIBIA_RADIUS, depth=tibia_length,
+                "cylinder",
+                f"{leg}_tibia",
+                "tibia",
+                tibia_at,
+                tibia_rot,
+                radius=TIBIA_RADIUS,
+                depth=tibia_length,
             )
             foot_obj = add("sphere", f"{leg}_foot", "tibia", foot, radius=FOOT_RADIUS)
             meshes = {"femur": femur, "tibia": tibia, "foot": foot_obj}

@@ -84,7 +84,12 @@ def load_spec(scene_file: Path, included: tuple[Path, ...] = ()) -> mujoco.MjSpe
 
 def load_scene(task: TaskConfig, terrain: str = "flat", seed: int = 0) -> Scene:
     """Compile ``task``'s scene with ``terrain`` laid out from ``seed``."""
-    spec = load_spec(task.scene_file, (task.model_file,))
+    is_urdf = task.model_file.suffix.lower() == ".urdf"
+    spec = load_spec(task.scene_file, () if is_urdf else (task.model_file,))
+    if is_urdf:  # URDF has no actuators nor free joint: sim2real.sim.urdf adds them
+        from sim2real.sim.urdf import attach_urdf
+
+        attach_urdf(spec, task)
     add_terrain(spec, terrain, seed, task.terrains.get(terrain, {}), task.path)
     model = compile_spec(spec, task.scene_file, task.model_file)
     return index_scene(model, task)
