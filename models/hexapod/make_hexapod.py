@@ -7,7 +7,7 @@ a hierarchy. Legs are linked duplicates (one mesh each for femur, tibia, foot). 
 it exports with sim2real's Blender export script (the X3D add-on plus the custom
 properties as metadata). Run inside Blender, with the X3D add-on enabled::
 
-    blender --background --factory-startup --python make_hexapod.py -- hexapod.x3d
+    blender --background --python make_hexapod.py -- hexapod.x3d
 
 Units: m, kg, rad. World: Blender's (Z up, the hexapod faces +X).
 """
@@ -79,7 +79,7 @@ def linked_copy(source: bpy.types.Object, name: str, location, rotation) -> bpy.
 
 
 def build() -> None:
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.read_homefile(use_empty=True)  # an empty scene; preferences (add-ons) kept
     torso = add("cube", "torso", "chassis", (0.0, 0.0, HIP_Z), size=1.0)
     torso.scale = TORSO
     bpy.ops.object.transform_apply(location=False, rotation=False, scale=True)
@@ -154,6 +154,8 @@ def build() -> None:
 def main() -> None:
     argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else []
     out = Path(argv[0] if argv else "hexapod.x3d").resolve()
+    if not hasattr(bpy.ops.export_scene, "x3d"):
+        raise SystemExit("enable the X3D add-on first: Edit > Preferences > Add-ons (Extensions)")
     build()
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "sim2real" / "importers"))
     import blender_export
