@@ -83,7 +83,11 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="episode length [s] (default: task.toml, 10 s for the spider)",
     )
-    parser.add_argument("--terrain", default="flat", help="flat, rough or obstacles (default flat)")
+    parser.add_argument(
+        "--terrain",
+        default="flat",
+        help="flat, rough, obstacles, slope or rolling (default flat)",
+    )
     parser.add_argument(
         "--terrain-seed",
         type=_non_negative_int,
@@ -103,6 +107,46 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         "--fitness-scale",
         type=_positive_float,
         help="s in the acceptance probability exp(delta / (T s)) (0.05 m)",
+    )
+    par = parser.add_argument_group("parallel annealing (the paper's future work)")
+    par.add_argument(
+        "--chains",
+        type=_positive_int,
+        default=1,
+        help="K chains in lockstep, their K candidates simulated together each iteration "
+        "(default 1: the paper's single chain); --iterations then counts per chain",
+    )
+    par.add_argument(
+        "--scheme",
+        choices=("independent", "tempering"),
+        default="independent",
+        help="independent: every --exchange-every iterations all chains adopt the best state "
+        "found; tempering: chains run at temperatures up to --ladder times the schedule's "
+        "and neighbours swap states by the Metropolis rule (default independent)",
+    )
+    par.add_argument(
+        "--exchange-every",
+        type=_positive_int,
+        default=50,
+        help="iterations between adoptions or swaps (50)",
+    )
+    par.add_argument(
+        "--ladder",
+        type=_positive_float,
+        default=10.0,
+        help="tempering: the hottest chain's temperature over the coldest's (10)",
+    )
+    par.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="where candidates are simulated: local threads (default) or Ray workers "
+        "(pip install 'sim2real[ray]'); the result is the same",
+    )
+    par.add_argument(
+        "--address",
+        default=None,
+        help="with --engine ray: a running Ray cluster's address (default: start a local one)",
     )
     perf = parser.add_argument_group("speed (never changes the result)")
     perf.add_argument(
@@ -351,6 +395,12 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         visual=args.visual,
         web_host=args.host,
         web_port=args.port,
+        chains=args.chains,
+        scheme=args.scheme,
+        exchange_every=args.exchange_every,
+        ladder=args.ladder,
+        engine=args.engine,
+        ray_address=args.address,
         command=shlex.join(["sim2real", *argv]),
     )
     _print_run(run_anneal(settings, progress=not args.quiet))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim2real.anneal.run import ride_candidates
+from sim2real.anneal.engines import LocalEngine
 from sim2real.cli import main
 from sim2real.sim.character import load_character, make_runner
 from sim2real.sim.evaluate import evaluate_policy
@@ -55,7 +55,7 @@ def test_each_candidate_rides_all_training_starts() -> None:
     assert starts is not None and len(starts.yaw) == 4
     rng = np.random.default_rng(0)
     candidates = np.stack([board.controller.initial_params(rng) for _ in range(2)])
-    fitness, _ = ride_candidates(make_runner(board, 8), candidates, 1.0, starts)
+    fitness, _ = LocalEngine(board, 2, 1.0, seed=1).evaluate(candidates)
     alone = make_runner(board, 4)
     for i, params in enumerate(candidates):
         score = alone.run(np.repeat(params[None], 4, axis=0), 1.0, start=starts).score

@@ -77,6 +77,10 @@ class Annealer:
         x0: the initial state; it is evaluated by the first ``ask``/``tell``.
         max_iterations: stop after this many iterations (default: the schedule's
             length); the run also stops when T reaches t_final.
+        stream: for one chain of several (anneal/chains.py): iteration i then draws
+            from ``default_rng([seed, stream, i])``, so every chain has its own numbers.
+        temperature_scale: the chain runs at this multiple of the schedule's T (the
+            rungs of a parallel-tempering ladder); 1 for a single chain.
     """
 
     def __init__(
@@ -87,8 +91,12 @@ class Annealer:
         seed: int,
         x0: np.ndarray,
         max_iterations: int | None = None,
+        stream: int | None = None,
+        temperature_scale: float = 1.0,
     ) -> None:
         self.space, self.schedule, self.seed = space, schedule, int(seed)
+        self.stream = None if stream is None else int(stream)
+        self.temperature_scale = float(temperature_scale)
         self.step_k = np.asarray(step_k, dtype=np.float64)
         if self.step_k.shape != (space.size,):
             raise ValueError(f"step_k has shape {self.step_k.shape}, expected ({space.size},)")
@@ -112,15 +120,17 @@ class Annealer:
     # --- the move and acceptance draws of one iteration -------------------------------
 
     def _draws(self, iteration: int) -> tuple[np.ndarray, np.ndarray, float]:
-        rng = np.random.default_rng([self.seed, iteration])
+        key = [self.seed, iteration] if self.stream is None else [self.seed, self.stream, iteration]
+        rng = np.random.default_rng(key)
         idx = rng.choice(self.space.size, size=self.schedule.moves_per_iteration, replace=False)
         r = rng.uniform(-1.0, 1.0, size=self.schedule.moves_per_iteration)
         u = float(rng.random())
         return idx, r, u
 
     def temperature_of(self, iteration: int) -> float:
-        """T used by ``iteration`` (>= 1): the first move runs at t_initial."""
-        return float(self.schedule.temperature(max(iteration - 1, 0)))
+        """T used by ``iteration`` (>= 1): the first move runs at t_initial (times the
+        chain's temperature scale)."""
+        return self.temperature_scale * float(self.schedule.temperature(max(iteration - 1, 0)))
 
     def candidate(self, iteration: int) -> np.ndarray:
         """The candidate of ``iteration``, built on the current state."""
@@ -156,7 +166,8 @@ class Annealer:
         if not self.started:
             self.started = True
             self.f = self.fbest = float(fitness[0])
-            row = LogRow(0, self.schedule.t_initial, self.f, self.fbest, True, self.f)
+            t0 = self.temperature_scale * self.schedule.t_initial
+            row = LogRow(0, t0, self.f, self.fbest, True, self.f)
             return [row]
         rows = []
         for f_new in fitness:

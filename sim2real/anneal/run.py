@@ -28,13 +28,13 @@ import numpy as np
 from tqdm import tqdm
 
 from sim2real.anneal.annealer import Annealer, AnnealResult, LogRow
+from sim2real.anneal.chains import ChainSet
 from sim2real.anneal.checkpoint import load_checkpoint, save_checkpoint
+from sim2real.anneal.engines import make_engine
 from sim2real.anneal.schedule import Schedule
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import save_policy
-from sim2real.sim.character import Character, load_character, make_policy, make_runner
-from sim2real.sim.rollout import EpisodeRunner
-from sim2real.sim.start import StartOffsets, training_starts
+from sim2real.sim.character import Character, load_character, make_policy
 
 CSV_COLUMNS = (
     "iteration",
@@ -59,6 +59,11 @@ class AnnealSettings:
             (best.mp4, with best_policy.json) every ``live_every`` iterations.
         visual: "window" animates the candidates in the MuJoCo viewer as the run goes
             on; "web" serves a live page on ``web_host:web_port`` (127.0.0.1 by default).
+        chains: K chains in lockstep (anneal/chains.py); 1 is the paper's single chain,
+            which alone uses the ``candidates`` look-ahead. ``iterations`` counts per chain.
+        scheme, exchange_every, ladder: how the chains share (independent / tempering).
+        engine: "local" (threads) or "ray" (``ray_address``: a cluster; None: local Ray).
+            The engine never changes the result.
     """
 
     character: str
@@ -82,6 +87,12 @@ class AnnealSettings:
     visual: str | None = None
     web_host: str = "127.0.0.1"
     web_port: int = 8765
+    chains: int = 1
+    scheme: str = "independent"
+    exchange_every: int = 50
+    ladder: float = 10.0
+    engine: str = "local"
+    ray_address: str | None = None
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:
@@ -119,6 +130,37 @@ def make_schedule(character: Character, settings: AnnealSettings) -> Schedule:
         )
     except ValueError as exc:
         raise ConfigError(f"annealing schedule: {exc}") from exc
+
+
+def make_annealer(
+    character: Character, settings: AnnealSettings, schedule: Schedule
+) -> Annealer | ChainSet:
+    """One chain (the paper's) or ``settings.chains`` in lockstep, from the run's seed.
+
+    The single chain starts from ``default_rng([seed, 0])``, chain k of several from
+    ``default_rng([seed, 0, k])``.
+    """
+    space, step_k = character.controller.space, step_constants(character)
+    controller, seed = character.controller, settings.seed
+    if settings.chains <= 1:
+        x0 = controller.initial_params(np.random.default_rng([seed, 0]))
+        return Annealer(space, step_k, schedule, seed, x0, settings.iterations)
+    rngs = [np.random.default_rng([seed, 0, k]) for k in range(settings.chains)]
+    x0s = np.stack([controller.initial_params(rng) for rng in rngs])
+    try:
+        return ChainSet(
+            space,
+            step_k,
+            schedule,
+            seed,
+            x0s,
+            settings.iterations,
+            scheme=settings.scheme,
+            exchange_every=settings.exchange_every,
+            ladder=settings.ladder,
+        )
+    except ValueError as exc:
+        raise ConfigError(f"--chains/--scheme: {exc}") from exc
 
 
 def step_constants(character: Character) -> np.ndarray:
@@ -167,19 +209,6 @@ def resume_anneal(run_dir: Path, progress: bool = True) -> RunSummary:
     return run_anneal(settings, progress, resume=(state, counters))
 
 
-def ride_candidates(
-    runner: EpisodeRunner, candidates: np.ndarray, seconds: float, starts: StartOffsets | None
-) -> tuple[np.ndarray, int]:
-    """Each candidate's fitness (the mean over the run's starts) and the diverged count."""
-    if starts is None:
-        score = runner.run(candidates, seconds).score
-        return score.fitness, int(score.diverged.sum())
-    per = len(starts.yaw)
-    params = np.repeat(candidates, per, axis=0)
-    score = runner.run(params, seconds, start=starts.tile(len(candidates))).score
-    return score.fitness.reshape(-1, per).mean(axis=1), int(score.diverged.sum())
-
-
 def run_anneal(
     settings: AnnealSettings,
     progress: bool = True,
@@ -199,14 +228,9 @@ def run_anneal(
             f"--moves {schedule.moves_per_iteration}: the controller has only {space.size} "
             "parameters"
         )
-    n_candidates = max(1, int(settings.candidates))
-    starts = training_starts(character.config.anneal, settings.seed)
-    per_candidate = 1 if starts is None else len(starts.yaw)
-    runner = make_runner(character, n_candidates * per_candidate, settings.threads)
-    x0 = character.controller.initial_params(np.random.default_rng([settings.seed, 0]))
-    annealer = Annealer(
-        space, step_constants(character), schedule, settings.seed, x0, settings.iterations
-    )
+    annealer = make_annealer(character, settings, schedule)
+    n_candidates = settings.chains if settings.chains > 1 else max(1, int(settings.candidates))
+    engine = make_engine(settings.engine, character, settings, n_candidates, seconds)
     provenance = {
         "command": settings.command,
         "seed": settings.seed,
@@ -216,6 +240,13 @@ def run_anneal(
         "terrain": settings.terrain,
         "terrain_seed": settings.terrain_seed,
     }
+    if settings.chains > 1:
+        provenance["chains"] = {
+            "chains": settings.chains,
+            "scheme": settings.scheme,
+            "exchange_every": settings.exchange_every,
+            **({"ladder": settings.ladder} if settings.scheme == "tempering" else {}),
+        }
     out = Path(settings.out)
     started = time.monotonic()
     diverged, initial_fitness, wall_before = 0, float("nan"), 0.0
@@ -299,7 +330,7 @@ def run_anneal(
             candidates = annealer.ask(n_candidates)
             if viewer is not None and viewer.window_open:
                 viewer.show(candidates[0])
-            fitness, n_diverged = ride_candidates(runner, candidates, seconds, starts)
+            fitness, n_diverged = engine.evaluate(candidates)
             diverged += n_diverged
             rows = annealer.tell(fitness)
             if rows[0].iteration == 0:
@@ -330,6 +361,7 @@ def run_anneal(
                 refresh_live()
                 last_live = done
     bar.close()
+    engine.close()
     if viewer is not None:
         viewer.close()
     if live_dir is not None and last_live != annealer.iteration:

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from sim2real.cli import main
 
 ARGS = [
@@ -24,23 +26,32 @@ ARGS = [
 ]
 
 
-def test_sigkill_then_resume_is_bit_identical(tmp_path: Path) -> None:
+def _iteration(checkpoint: Path) -> int:
+    state = json.loads(checkpoint.read_text())["annealer"]
+    return state["chains"][0]["iteration"] if "chains" in state else state["iteration"]
+
+
+@pytest.mark.parametrize(
+    "chains",
+    [[], ["--chains", "4", "--scheme", "tempering", "--exchange-every", "7"]],
+    ids=["one-chain", "4-chains-tempering"],
+)
+def test_sigkill_then_resume_is_bit_identical(tmp_path: Path, chains: list[str]) -> None:
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    assert main(["anneal", "spider", "--out", str(whole), *ARGS]) == 0
+    args = [*ARGS, *chains]
+    assert main(["anneal", "spider", "--out", str(whole), *args]) == 0
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sim2real", "anneal", "spider", "--out", str(killed), *ARGS],
+        [sys.executable, "-m", "sim2real", "anneal", "spider", "--out", str(killed), *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
     checkpoint = killed / "checkpoint.json"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if (
-            checkpoint.exists()
-            and json.loads(checkpoint.read_text())["annealer"]["iteration"] >= 40
-        ):
+        if checkpoint.exists() and _iteration(checkpoint) >= 40:
             break
         time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be killed"
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
     assert main(["anneal", "--resume", str(killed), "--quiet"]) == 0

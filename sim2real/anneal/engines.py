@@ -1,0 +1,152 @@
+"""Where the candidates of an iteration are simulated: local threads, or Ray workers.
+
+An engine turns a batch of candidates (B, n_params) into their fitness (B,): each
+candidate rides the run's training starts (``[anneal] episodes_per_candidate``,
+sim/start.py) and scores their mean. Every episode is its own simulation and
+MuJoCo's batches give the same result whatever the grouping and thread count, so
+both engines return the same numbers for the same candidates.
+
+- ``LocalEngine``: one ``mujoco.batch`` call over all threads of this machine.
+- ``RayEngine``: the batch split over Ray actors (``pip install 'sim2real[ray]'``),
+  each holding its own copy of the character; on one machine or a cluster
+  (``--address``). Workers load the character by name, so a bundled character or a
+  model folder at the same path on every node.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+
+from sim2real.errors import ConfigError
+from sim2real.sim.character import Character, load_character, make_runner
+from sim2real.sim.start import StartOffsets, training_starts
+
+ENGINES = ("local", "ray")
+
+
+class Engine(Protocol):
+    def evaluate(self, candidates: np.ndarray) -> tuple[np.ndarray, int]:
+        """(fitness (B,), number of diverged episodes) of B candidates."""
+        ...
+
+    def close(self) -> None: ...
+
+
+class LocalEngine:
+    """Simulate up to ``n_candidates`` candidates per call on this machine's threads."""
+
+    def __init__(
+        self, character: Character, n_candidates: int, seconds: float, seed: int, threads: int = 0
+    ) -> None:
+        self.seconds = seconds
+        self.starts: StartOffsets | None = training_starts(character.config.anneal, seed)
+        per_candidate = 1 if self.starts is None else len(self.starts.yaw)
+        self.runner = make_runner(character, n_candidates * per_candidate, threads)
+
+    def evaluate(self, candidates: np.ndarray) -> tuple[np.ndarray, int]:
+        if self.starts is None:
+            score = self.runner.run(candidates, self.seconds).score
+            return score.fitness, int(score.diverged.sum())
+        per = len(self.starts.yaw)
+        params = np.repeat(candidates, per, axis=0)
+        score = self.runner.run(params, self.seconds, start=self.starts.tile(len(candidates))).score
+        return score.fitness.reshape(-1, per).mean(axis=1), int(score.diverged.sum())
+
+    def close(self) -> None:
+        pass
+
+
+class RayEngine:
+    """Spread each batch of candidates over ``workers`` Ray actors.
+
+    Args:
+        character, terrain, terrain_seed: what each worker loads.
+        address: a running cluster's address; None starts (or joins) a local Ray.
+    """
+
+    def __init__(
+        self,
+        character: str,
+        terrain: str,
+        terrain_seed: int,
+        n_candidates: int,
+        seconds: float,
+        seed: int,
+        workers: int | None = None,
+        address: str | None = None,
+    ) -> None:
+        try:
+            import ray
+        except ImportError as exc:
+            raise ConfigError(
+                "--engine ray needs Ray: pip install 'sim2real[ray]' (or use --engine local)"
+            ) from exc
+        self.ray = ray
+        if not ray.is_initialized():
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        available = int(ray.cluster_resources().get("CPU", 1))
+        n_workers = max(1, min(n_candidates, workers or available))
+        chunk = -(-n_candidates // n_workers)
+        actor = ray.remote(num_cpus=1)(_RayRider)
+        self.actors = [
+            actor.remote(character, terrain, terrain_seed, chunk, seconds, seed)
+            for _ in range(n_workers)
+        ]
+        self.chunk = chunk
+
+    def evaluate(self, candidates: np.ndarray) -> tuple[np.ndarray, int]:
+        parts = [candidates[i : i + self.chunk] for i in range(0, len(candidates), self.chunk)]
+        futures = [
+            actor.evaluate.remote(part) for actor, part in zip(self.actors, parts, strict=False)
+        ]
+        results = self.ray.get(futures)
+        fitness = np.concatenate([f for f, _ in results])
+        return fitness, sum(d for _, d in results)
+
+    def close(self) -> None:
+        for actor in self.actors:
+            self.ray.kill(actor)
+
+
+class _RayRider:
+    """A Ray actor: the character and a one-thread LocalEngine of its own."""
+
+    def __init__(
+        self,
+        character: str,
+        terrain: str,
+        terrain_seed: int,
+        n_candidates: int,
+        seconds: float,
+        seed: int,
+    ) -> None:
+        loaded = load_character(character, terrain, terrain_seed)
+        self.engine = LocalEngine(loaded, n_candidates, seconds, seed, threads=1)
+
+    def evaluate(self, candidates: np.ndarray) -> tuple[np.ndarray, int]:
+        return self.engine.evaluate(candidates)
+
+
+def make_engine(
+    kind: str,
+    character: Character,
+    settings: Any,
+    n_candidates: int,
+    seconds: float,
+) -> Engine:
+    """The engine ``kind`` for a run's ``settings`` (anneal/run.py AnnealSettings)."""
+    if kind == "local":
+        return LocalEngine(character, n_candidates, seconds, settings.seed, settings.threads)
+    if kind == "ray":
+        return RayEngine(
+            settings.character,
+            settings.terrain,
+            settings.terrain_seed,
+            n_candidates,
+            seconds,
+            settings.seed,
+            address=settings.ray_address,
+        )
+    raise ConfigError(f"--engine {kind!r}: valid engines are {', '.join(ENGINES)}")
