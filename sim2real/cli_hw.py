@@ -175,7 +175,9 @@ def add_hw_parser(sub: argparse._SubParsersAction) -> None:
         "--emulator", action="store_true", help="start a virtual chain (wire timing off) and use it"
     )
     bench.add_argument("--wire-timing", action="store_true", help="with --emulator")
-    bench.add_argument("--rate", type=float, default=200.0, help="cycles per second (200)")
+    bench.add_argument(
+        "--rate", type=float, default=200.0, help="cycles per second (200; 0: back to back)"
+    )
     bench.add_argument("--seconds", type=float, default=10.0, help="duration (10 s)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -552,6 +554,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
 
 def cmd_bus_bench(args: argparse.Namespace) -> int:
     from sim2real.emulator.process import EmulatorProcess
+    from sim2real.hal.bus_bench import bus_limit_hz, measure_cycles
 
     rig = _rig(args)
     emulator = None
@@ -559,11 +562,12 @@ def cmd_bus_bench(args: argparse.Namespace) -> int:
         emulator = EmulatorProcess(rig.path, wire_timing=args.wire_timing).start()
         args.port = emulator.path
     try:
-        report = _bus_bench(make_bus(args, rig), rig, args.rate, args.seconds)
+        report = measure_cycles(make_bus(args, rig), rig, args.rate, args.seconds)
     finally:
         if emulator is not None:
             emulator.stop()
     report["target"] = "emulator" if emulator else ("mock" if args.mock else args.port or rig.port)
+    report["bus_limit_hz"] = bus_limit_hz(rig)
     if args.json:
         print(json.dumps(report))
     else:
@@ -571,45 +575,10 @@ def cmd_bus_bench(args: argparse.Namespace) -> int:
             f"{report['cycles']} cycles in {report['seconds']:.2f} s: {report['rate_hz']:.1f} Hz "
             f"(asked {args.rate:g}); cycle mean {report['cycle_mean_ms']:.2f} ms, p99 "
             f"{report['cycle_p99_ms']:.2f} ms; retries {report['retries']}, failed "
-            f"{report['failures']}, late cycles {report['late_cycles']}"
+            f"{report['failures']}, late cycles {report['late_cycles']}; the wire's limit at "
+            f"{rig.baud} baud: {report['bus_limit_hz']:.0f} Hz"
         )
     return 0 if report["failures"] == 0 else 1
-
-
-def _bus_bench(bus: RegisterBus, rig: RigConfig, rate: float, seconds: float) -> dict[str, Any]:
-    period = 1.0 / rate
-    targets = {name: 0.0 for name in rig.joint_names}
-    durations, late = [], 0
-    failures = 0
-    with bus:
-        start = time.monotonic()
-        k = 0
-        while time.monotonic() - start < seconds:
-            began = time.monotonic()
-            try:
-                bus.write_targets(targets)
-                bus.read_state()
-            except BusError:
-                failures += 1
-            durations.append(time.monotonic() - began)
-            k += 1
-            delay = start + k * period - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            else:
-                late += 1
-        elapsed = time.monotonic() - start
-    ordered = sorted(durations)
-    return {
-        "cycles": k,
-        "seconds": elapsed,
-        "rate_hz": k / elapsed,
-        "cycle_mean_ms": 1000 * sum(durations) / len(durations),
-        "cycle_p99_ms": 1000 * ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))],
-        "late_cycles": late,
-        "retries": bus.stats.retries,
-        "failures": failures,  # cycles whose transfers failed after their retries
-    }
 
 
 COMMANDS = {

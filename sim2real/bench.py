@@ -1,0 +1,162 @@
+"""``sim2real bench``: how close sim2real runs to the physics' own speed, on this machine.
+
+For each character, in one run and on the same machine:
+
+- ``raw_steps_per_s``: MuJoCo alone, ``mujoco.batch`` stepping ``nsim`` copies from
+  the home keyframe with zero controls, in one ``step`` call, on ``threads`` threads;
+- ``eval_steps_per_s``: sim2real's episodes (``EpisodeRunner``) of the same ``nsim``
+  and threads with the controller in the loop (the shipped policy when there is one),
+  counting the physics steps actually simulated;
+- ``ratio``: eval over raw;
+- ``threads``: eval throughput at 1, 2, ... threads up to ``threads``;
+- ``anneal_iterations_per_s``: a short annealing run, end to end (files included).
+
+And ``bus``: the write-all + read-all cycle of the deploy loop through
+dynamixel_sdk against the virtual servo chain with wire timing, back to back,
+beside the limit the rig's baud rate sets (hal/bus_bench.py).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mujoco import batch as mj_batch
+
+from sim2real.characters import available_characters, character_dir
+from sim2real.errors import Sim2RealError
+from sim2real.policy.policy_file import load_policy
+from sim2real.sim.character import Character, load_character, make_runner, policy_params
+
+
+def bench_params(character: Character) -> tuple[np.ndarray, str]:
+    """The shipped policy's parameters (or the controller's initial ones), and which."""
+    shipped = character_dir(character.name) / "policy.json"
+    if shipped.is_file():
+        try:
+            return policy_params(character, load_policy(shipped), shipped), "shipped policy"
+        except Sim2RealError:
+            pass
+    return character.controller.initial_params(np.random.default_rng(0)), "initial parameters"
+
+
+def raw_steps_per_s(character: Character, nsim: int, threads: int, steps: int) -> float:
+    """Physics steps per second of MuJoCo's batch alone, zero controls."""
+    batch = mj_batch.Batch(character.scene.model, nsim, threads)
+    ids = np.arange(nsim)
+    batch.reset(ids, keyframe=character.scene.home_key_id)
+    batch.bind("ctrl")[:] = 0.0
+    started = time.perf_counter()
+    batch.step(nstep=steps)
+    return nsim * steps / (time.perf_counter() - started)
+
+
+def eval_steps_per_s(
+    character: Character, params: np.ndarray, nsim: int, threads: int, seconds: float
+) -> float:
+    """Physics steps per second of sim2real's episodes, controller in the loop."""
+    runner = make_runner(character, nsim, threads)
+    batch_params = np.repeat(params[None], nsim, axis=0)
+    runner.run(batch_params, min(seconds, 0.2))  # warm-up: first-touch allocations
+    started = time.perf_counter()
+    episodes = runner.run(batch_params, seconds)
+    wall = time.perf_counter() - started
+    return float(episodes.steps.sum()) * character.config.n_substeps / wall
+
+
+def anneal_iterations_per_s(name: str, iterations: int, seconds: float, threads: int) -> float:
+    """Iterations per second of a short ``sim2real anneal`` run (logging and files included)."""
+    from sim2real.anneal.run import AnnealSettings, run_anneal
+
+    with tempfile.TemporaryDirectory() as tmp:
+        settings = AnnealSettings(
+            character=name,
+            out=Path(tmp),
+            iterations=iterations,
+            episode_seconds=seconds,
+            threads=threads,
+            candidates=max(1, min(threads, 4)),
+            save_every=10**9,
+        )
+        run = run_anneal(settings, progress=False)
+    return run.result.iterations / run.wall_seconds
+
+
+def bench_model(
+    name: str, nsim: int, threads: int, seconds: float, iterations: int
+) -> dict[str, Any]:
+    """The figures of one character (see the module docstring)."""
+    character = load_character(name)
+    params, source = bench_params(character)
+    steps = round(seconds / character.config.sim_dt)
+    raw = raw_steps_per_s(character, nsim, threads, steps)
+    evaluation = eval_steps_per_s(character, params, nsim, threads, seconds)
+    scaling = {
+        str(t): eval_steps_per_s(character, params, nsim, t, seconds) for t in range(1, threads + 1)
+    }
+    return {
+        "raw_steps_per_s": raw,
+        "eval_steps_per_s": evaluation,
+        "ratio": evaluation / raw,
+        "threads": scaling,
+        "anneal_iterations_per_s": anneal_iterations_per_s(name, iterations, seconds, threads),
+        "params": source,
+        "controller": character.controller.type_name,
+        "nsim": nsim,
+        "episode_seconds": seconds,
+    }
+
+
+def bench_bus(seconds: float = 3.0) -> dict[str, Any]:
+    """The deploy cycle through dynamixel_sdk on the virtual chain, with wire timing."""
+    from sim2real.emulator.process import EmulatorProcess
+    from sim2real.hal.bus_bench import bus_limit_hz, measure_cycles
+    from sim2real.hal.dynamixel import DynamixelBus
+    from sim2real.rig import default_rig_path, load_rig
+
+    rig = load_rig(default_rig_path())
+    emulator = EmulatorProcess(rig.path, wire_timing=True).start()
+    try:
+        report = measure_cycles(DynamixelBus(rig=rig, port_name=emulator.path), rig, 0.0, seconds)
+    finally:
+        emulator.stop()
+    limit = bus_limit_hz(rig)
+    return {
+        **report,
+        "servos": len(rig.joint_names),
+        "baud": rig.baud,
+        "bus_limit_hz": limit,
+        "fraction_of_limit": report["rate_hz"] / limit,
+        "control_rate_hz": rig.control_rate_hz,
+    }
+
+
+def run_bench(
+    models: list[str] | None = None,
+    nsim: int = 8,
+    threads: int | None = None,
+    seconds: float = 4.0,
+    iterations: int = 60,
+    bus: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Every figure, as the JSON object ``sim2real bench --json`` prints."""
+    threads = threads or os.cpu_count() or 1
+    report: dict[str, Any] = {
+        "machine": {"cpus": os.cpu_count(), "threads": threads},
+        "models": {},
+    }
+    for name in models or available_characters():
+        if progress:
+            progress(name)
+        report["models"][name] = bench_model(name, nsim, threads, seconds, iterations)
+    if bus:
+        if progress:
+            progress("bus")
+        report["bus"] = bench_bus()
+    return report
