@@ -173,6 +173,14 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         "page (plot, status, clip of the best) on --host:--port, for headless machines",
     )
     parser.add_argument(
+        "--visual-every",
+        type=_positive_int,
+        default=10,
+        metavar="N",
+        help="with --visual: hand the window every N-th candidate (10); it plays the latest "
+        "in real time",
+    )
+    parser.add_argument(
         "--host",
         default="127.0.0.1",
         help="with --visual web: the interface to serve on (127.0.0.1; "
@@ -419,6 +427,7 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         live_dir=args.live,
         live_every=args.live_every,
         visual=args.visual,
+        visual_every=args.visual_every,
         web_host=args.host,
         web_port=args.port,
         chains=args.chains,

@@ -59,6 +59,7 @@ class AnnealSettings:
             (best.mp4, with best_policy.json) every ``live_every`` iterations.
         visual: "window" animates the candidates in the MuJoCo viewer as the run goes
             on; "web" serves a live page on ``web_host:web_port`` (127.0.0.1 by default).
+        visual_every: the window is handed every n-th candidate.
         chains: K chains in lockstep (anneal/chains.py); 1 is the paper's single chain,
             which alone uses the ``candidates`` look-ahead. ``iterations`` counts per chain.
         scheme, exchange_every, ladder: how the chains share (independent / tempering).
@@ -87,6 +88,7 @@ class AnnealSettings:
     visual: str | None = None
     web_host: str = "127.0.0.1"
     web_port: int = 8765
+    visual_every: int = 10
     chains: int = 1
     scheme: str = "independent"
     exchange_every: int = 50
@@ -326,10 +328,13 @@ def run_anneal(
         if resume is None:
             writer.writerow(CSV_COLUMNS)
         last_saved = last_live = annealer.iteration
+        since_shown = settings.visual_every  # the first candidate is shown
         while not annealer.stop():
             candidates = annealer.ask(n_candidates)
-            if viewer is not None and viewer.window_open:
+            since_shown += len(candidates)
+            if viewer is not None and viewer.window_open and since_shown >= settings.visual_every:
                 viewer.show(candidates[0])
+                since_shown = 0
             fitness, n_diverged = engine.evaluate(candidates)
             diverged += n_diverged
             rows = annealer.tell(fitness)

@@ -1,10 +1,12 @@
 """Visual annealing in the MuJoCo viewer: the candidates, animated while the run goes on.
 
 ``CandidateViewer`` owns a viewer window on its own thread. The annealing loop
-hands it parameter vectors with ``show(params)``; the viewer plays the latest one
-from the home keyframe in real time (a whole episode, then the next latest), so a
-run that is not converging can be spotted and stopped early (paper, section 4).
-Closing the window stops the animation, never the run.
+hands it parameter vectors with ``show(params)`` (every ``--visual-every``-th
+candidate); the viewer plays the latest one from the home keyframe in real time (a
+whole episode, then the next latest), so a run that is not converging can be
+spotted and stopped early (paper, section 4). Frames are paced to FRAME_RATE_HZ so
+the window costs the annealing little. Closing the window stops the animation,
+never the run.
 """
 
 from __future__ import annotations
@@ -20,6 +22,12 @@ from sim2real.tasks.base import SimState
 
 #: how long the viewer's render thread needs to close its window [s]
 VIEWER_TEARDOWN_S = 0.5
+#: frames per second drawn while a candidate plays (it plays in real time regardless)
+FRAME_RATE_HZ = 20.0
+#: seconds between frames while no candidate is waiting
+IDLE_FRAME_S = 0.5
+#: how long the lock is left free for the render thread to take one frame [s]
+DRAW_WINDOW_S = 0.003
 
 
 class CandidateViewer:
@@ -60,25 +68,46 @@ class CandidateViewer:
             params, self._latest = self._latest, None
         return params
 
+    def _hold(self, viewer, seconds: float) -> None:
+        """Keep the viewer's render thread from drawing for ``seconds`` [s].
+
+        The passive viewer's render thread takes the viewer lock once per frame and,
+        without a vertical sync (Xvfb, software GL), draws as fast as it can, taking a
+        whole core from the annealing. Holding the lock paces it instead.
+        """
+        with viewer.lock():
+            self._stop.wait(seconds)
+
+    def _let_draw(self) -> None:
+        """Leave the lock free for a moment: the render thread draws one frame."""
+        time.sleep(DRAW_WINDOW_S)
+
     def _run(self) -> None:
         import mujoco.viewer
 
         cfg = self.character.config
         scene = self.character.scene
-        with mujoco.viewer.launch_passive(self.model, self.data) as viewer:
+        frame_period = 1.0 / FRAME_RATE_HZ
+        with mujoco.viewer.launch_passive(
+            self.model, self.data, show_left_ui=False, show_right_ui=False
+        ) as viewer:
             viewer.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             viewer.cam.trackbodyid = scene.root_body_id
             viewer.cam.distance = 1.2
+            with viewer.lock():
+                for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+                    viewer.user_scn.flags[flag] = 0  # cheaper frames, same picture of the gait
             while viewer.is_running() and not self._stop.is_set():
                 params = self._take()
                 if params is None:
                     viewer.sync()
-                    time.sleep(0.02)
+                    self._let_draw()
+                    self._hold(viewer, IDLE_FRAME_S)
                     continue
                 self.shown += 1
                 with viewer.lock():
                     mujoco.mj_resetDataKeyframe(self.model, self.data, scene.home_key_id)
-                tick = time.monotonic()
+                tick = next_frame = time.monotonic()
                 for k in range(round(self.episode_seconds / cfg.control_dt)):
                     if not viewer.is_running() or self._stop.is_set():
                         return
@@ -89,6 +118,9 @@ class CandidateViewer:
                         )
                         self.data.ctrl[:] = targets[0]
                         mujoco.mj_step(self.model, self.data, nstep=cfg.n_substeps)
-                    viewer.sync()
                     tick += cfg.control_dt
-                    time.sleep(max(0.0, tick - time.monotonic()))
+                    if time.monotonic() >= next_frame:
+                        viewer.sync()
+                        self._let_draw()
+                        next_frame += frame_period
+                    self._hold(viewer, max(0.0, tick - time.monotonic()))
