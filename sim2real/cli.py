@@ -446,8 +446,8 @@ def _print_run(run) -> None:
     result = run.result
     print(
         f"best fitness {result.fbest:.4f} (iteration 0: {run.initial_fitness:.4f}) after "
-        f"{result.iterations} iterations, {result.evaluations} episodes ({run.diverged} "
-        f"diverged), {run.wall_seconds:.0f} s; wrote {run.out / 'policy.json'}, "
+        f"{result.iterations} iterations, {result.evaluations} candidates ({run.diverged} "
+        f"episodes diverged), {run.wall_seconds:.0f} s; wrote {run.out / 'policy.json'}, "
         f"{run.out / 'anneal.csv'}, {run.out / 'anneal.png'}"
         + (f"; the viewer animated {run.animated} candidates" if run.animated else "")
     )

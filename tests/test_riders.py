@@ -52,13 +52,14 @@ def test_a_fallen_episode_stops_where_it_fell() -> None:
 def test_each_candidate_rides_all_training_starts() -> None:
     board = load_character("snowboarder")
     starts = training_starts(board.config.anneal, seed=1)
-    assert starts is not None and len(starts.yaw) == 4
+    per = board.config.anneal.episodes_per_candidate
+    assert starts is not None and len(starts.yaw) == per > 1
     rng = np.random.default_rng(0)
     candidates = np.stack([board.controller.initial_params(rng) for _ in range(2)])
     fitness, _ = LocalEngine(board, 2, 1.0, seed=1).evaluate(candidates)
-    alone = make_runner(board, 4)
+    alone = make_runner(board, per)
     for i, params in enumerate(candidates):
-        score = alone.run(np.repeat(params[None], 4, axis=0), 1.0, start=starts).score
+        score = alone.run(np.repeat(params[None], per, axis=0), 1.0, start=starts).score
         assert fitness[i] == pytest.approx(score.fitness.mean())
 
 
