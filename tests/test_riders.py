@@ -13,7 +13,7 @@ from sim2real.sim.start import training_starts
 
 
 @pytest.mark.parametrize(
-    ("name", "n_obs", "hidden", "n_joints"), [("cyclist", 3, 4, 2), ("snowboarder", 5, 6, 6)]
+    ("name", "n_obs", "hidden", "n_joints"), [("cyclist", 3, 4, 2), ("snowboarder", 5, 4, 6)]
 )
 def test_network_shapes_match_the_task(name: str, n_obs: int, hidden: int, n_joints: int) -> None:
     character = load_character(name)
