@@ -23,9 +23,15 @@ from sim2real.tasks.base import SimState
 #: how long the viewer's render thread needs to close its window [s]
 VIEWER_TEARDOWN_S = 0.5
 #: frames per second drawn while a candidate plays (it plays in real time regardless)
-FRAME_RATE_HZ = 20.0
+FRAME_RATE_HZ = 8.0
 #: seconds between frames while no candidate is waiting
 IDLE_FRAME_S = 0.5
+#: render flags turned off: with software GL (Xvfb) a frame costs ~30 ms of CPU
+CHEAP_FRAME_OFF = (
+    mujoco.mjtRndFlag.mjRND_SHADOW,
+    mujoco.mjtRndFlag.mjRND_REFLECTION,
+    mujoco.mjtRndFlag.mjRND_SKYBOX,
+)
 #: how long the lock is left free for the render thread to take one frame [s]
 DRAW_WINDOW_S = 0.003
 
@@ -82,10 +88,37 @@ class CandidateViewer:
         """Leave the lock free for a moment: the render thread draws one frame."""
         time.sleep(DRAW_WINDOW_S)
 
+    def _play(self, viewer, params: np.ndarray, frame_period: float) -> None:
+        """One episode of ``params`` in real time, one frame every ``frame_period`` [s].
+
+        The lock is held from frame to frame (physics and waiting alike), so the render
+        thread draws exactly once per frame period, right after ``sync``.
+        """
+        cfg = self.character.config
+        n_steps = round(self.episode_seconds / cfg.control_dt)
+        steps_per_frame = max(1, round(frame_period / cfg.control_dt))
+        with viewer.lock():
+            mujoco.mj_resetDataKeyframe(self.model, self.data, self.character.scene.home_key_id)
+        tick = time.monotonic()
+        for first in range(0, n_steps, steps_per_frame):
+            if not viewer.is_running() or self._stop.is_set():
+                return
+            with viewer.lock():
+                for k in range(first, min(first + steps_per_frame, n_steps)):
+                    obs = self.character.task.observe(SimState.of_data(self.data))
+                    targets = self.character.controller.targets(
+                        params[None], obs, np.array([k * cfg.control_dt])
+                    )
+                    self.data.ctrl[:] = targets[0]
+                    mujoco.mj_step(self.model, self.data, nstep=cfg.n_substeps)
+                    tick += cfg.control_dt
+                    self._stop.wait(max(0.0, tick - time.monotonic()))
+            viewer.sync()
+            self._let_draw()
+
     def _run(self) -> None:
         import mujoco.viewer
 
-        cfg = self.character.config
         scene = self.character.scene
         frame_period = 1.0 / FRAME_RATE_HZ
         with mujoco.viewer.launch_passive(
@@ -95,7 +128,7 @@ class CandidateViewer:
             viewer.cam.trackbodyid = scene.root_body_id
             viewer.cam.distance = 1.2
             with viewer.lock():
-                for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+                for flag in CHEAP_FRAME_OFF:
                     viewer.user_scn.flags[flag] = 0  # cheaper frames, same picture of the gait
             while viewer.is_running() and not self._stop.is_set():
                 params = self._take()
@@ -105,22 +138,4 @@ class CandidateViewer:
                     self._hold(viewer, IDLE_FRAME_S)
                     continue
                 self.shown += 1
-                with viewer.lock():
-                    mujoco.mj_resetDataKeyframe(self.model, self.data, scene.home_key_id)
-                tick = next_frame = time.monotonic()
-                for k in range(round(self.episode_seconds / cfg.control_dt)):
-                    if not viewer.is_running() or self._stop.is_set():
-                        return
-                    with viewer.lock():
-                        obs = self.character.task.observe(SimState.of_data(self.data))
-                        targets = self.character.controller.targets(
-                            params[None], obs, np.array([k * cfg.control_dt])
-                        )
-                        self.data.ctrl[:] = targets[0]
-                        mujoco.mj_step(self.model, self.data, nstep=cfg.n_substeps)
-                    tick += cfg.control_dt
-                    if time.monotonic() >= next_frame:
-                        viewer.sync()
-                        self._let_draw()
-                        next_frame += frame_period
-                    self._hold(viewer, max(0.0, tick - time.monotonic()))
+                self._play(viewer, params, frame_period)
