@@ -127,8 +127,8 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
     par.add_argument(
         "--exchange-every",
         type=_positive_int,
-        default=50,
-        help="iterations between adoptions or swaps (50)",
+        default=1,
+        help="iterations between adoptions or swaps (default 1: every iteration)",
     )
     par.add_argument(
         "--ladder",

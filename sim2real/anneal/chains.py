@@ -55,7 +55,7 @@ class ChainSet:
         x0: np.ndarray,
         max_iterations: int | None = None,
         scheme: str = "independent",
-        exchange_every: int = 50,
+        exchange_every: int = 1,
         ladder: float = 10.0,
     ) -> None:
         if scheme not in SCHEMES:

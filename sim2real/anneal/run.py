@@ -91,7 +91,7 @@ class AnnealSettings:
     visual_every: int = 10
     chains: int = 1
     scheme: str = "independent"
-    exchange_every: int = 50
+    exchange_every: int = 1
     ladder: float = 10.0
     engine: str = "local"
     ray_address: str | None = None

@@ -36,15 +36,19 @@ Feature = Callable[[SimState], np.ndarray]
 
 def rotation(quat: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices (columns: the body's x, y, z axes) of w x y z quaternions."""
-    w, x, y, z = np.moveaxis(quat, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], -1),
-            np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], -1),
-            np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=-1,
-    )
+    quat = np.asarray(quat, dtype=np.float64)
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    out = np.empty((*quat.shape[:-1], 3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 1, 0] = 2 * (x * y + w * z)
+    out[..., 2, 0] = 2 * (x * z - w * y)
+    out[..., 0, 1] = 2 * (x * y - w * z)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 2, 1] = 2 * (y * z + w * x)
+    out[..., 0, 2] = 2 * (x * z + w * y)
+    out[..., 1, 2] = 2 * (y * z - w * x)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
 
 
 class RideTask:
@@ -85,6 +89,7 @@ class RideTask:
             )
         self.observation_names = tuple(observations)
         self._observe = [features[name] for name in observations]
+        self._axes_cache: tuple[SimState | None, np.ndarray] = (None, np.zeros((0, 3, 3)))
 
     # --- state helpers -----------------------------------------------------------------
 
@@ -93,7 +98,16 @@ class RideTask:
         return state.qpos[:, adr + 3 : adr + 7]
 
     def _root_axes(self, state: SimState) -> np.ndarray:
-        return rotation(self._root_quat(state))
+        """The root's rotation matrices, computed once per state (fallen, then observe).
+
+        The cache is one tuple, replaced whole, so that a viewer thread sharing the task
+        never reads another thread's matrices.
+        """
+        cache = self._axes_cache
+        if cache[0] is not state:
+            cache = (state, rotation(self._root_quat(state)))
+            self._axes_cache = cache
+        return cache[1]
 
     def _roll(self, state: SimState) -> np.ndarray:
         """Lean [rad] of the root about its forward axis: asin of its y axis' world z."""
@@ -126,9 +140,10 @@ class RideTask:
     # --- Task protocol -----------------------------------------------------------------
 
     def observe(self, state: SimState) -> np.ndarray:
-        if not self._observe:
-            return np.zeros((state.qpos.shape[0], 0))
-        return np.stack([feature(state) for feature in self._observe], axis=1)
+        out = np.empty((state.qpos.shape[0], len(self._observe)))
+        for i, feature in enumerate(self._observe):
+            out[:, i] = feature(state)
+        return out
 
     def fallen(self, state: SimState) -> np.ndarray:
         fell = self._root_axes(state)[:, 2, 2] < self.config.fall_up_z
