@@ -2,6 +2,8 @@
 
 For each character, in one run and on the same machine:
 
+Throughputs are the best of REPEATS timed runs.
+
 - ``raw_steps_per_s``: MuJoCo alone, ``mujoco.batch`` stepping ``nsim`` copies from
   the home keyframe with zero controls, in one ``step`` call, on ``threads`` threads;
 - ``eval_steps_per_s``: sim2real's episodes (``EpisodeRunner``) of the same ``nsim``
@@ -45,28 +47,47 @@ def bench_params(character: Character) -> tuple[np.ndarray, str]:
     return character.controller.initial_params(np.random.default_rng(0)), "initial parameters"
 
 
-def raw_steps_per_s(character: Character, nsim: int, threads: int, steps: int) -> float:
-    """Physics steps per second of MuJoCo's batch alone, zero controls."""
+#: each throughput is the best of this many timed runs: the shared machines pause
+#: processes for tens of milliseconds now and then, which only ever slows a run down
+REPEATS = 5
+
+
+def raw_steps_per_s(
+    character: Character, nsim: int, threads: int, steps: int, repeats: int = REPEATS
+) -> float:
+    """Physics steps per second of MuJoCo's batch alone, zero controls (best of repeats)."""
     batch = mj_batch.Batch(character.scene.model, nsim, threads)
     ids = np.arange(nsim)
-    batch.reset(ids, keyframe=character.scene.home_key_id)
-    batch.bind("ctrl")[:] = 0.0
-    started = time.perf_counter()
-    batch.step(nstep=steps)
-    return nsim * steps / (time.perf_counter() - started)
+    best = 0.0
+    for _ in range(repeats):
+        batch.reset(ids, keyframe=character.scene.home_key_id)
+        batch.bind("ctrl")[:] = 0.0
+        started = time.perf_counter()
+        batch.step(nstep=steps)
+        best = max(best, nsim * steps / (time.perf_counter() - started))
+    return best
 
 
 def eval_steps_per_s(
-    character: Character, params: np.ndarray, nsim: int, threads: int, seconds: float
+    character: Character,
+    params: np.ndarray,
+    nsim: int,
+    threads: int,
+    seconds: float,
+    repeats: int = REPEATS,
 ) -> float:
-    """Physics steps per second of sim2real's episodes, controller in the loop."""
+    """Physics steps per second of sim2real's episodes, controller in the loop (best of
+    repeats), counting the steps actually simulated."""
     runner = make_runner(character, nsim, threads)
     batch_params = np.repeat(params[None], nsim, axis=0)
     runner.run(batch_params, min(seconds, 0.2))  # warm-up: first-touch allocations
-    started = time.perf_counter()
-    episodes = runner.run(batch_params, seconds)
-    wall = time.perf_counter() - started
-    return float(episodes.steps.sum()) * character.config.n_substeps / wall
+    best = 0.0
+    for _ in range(repeats):
+        started = time.perf_counter()
+        episodes = runner.run(batch_params, seconds)
+        wall = time.perf_counter() - started
+        best = max(best, float(episodes.steps.sum()) * character.config.n_substeps / wall)
+    return best
 
 
 def anneal_iterations_per_s(name: str, iterations: int, seconds: float, threads: int) -> float:
@@ -95,10 +116,10 @@ def bench_model(
     params, source = bench_params(character)
     steps = round(seconds / character.config.sim_dt)
     raw = raw_steps_per_s(character, nsim, threads, steps)
-    evaluation = eval_steps_per_s(character, params, nsim, threads, seconds)
     scaling = {
         str(t): eval_steps_per_s(character, params, nsim, t, seconds) for t in range(1, threads + 1)
     }
+    evaluation = scaling[str(threads)]
     return {
         "raw_steps_per_s": raw,
         "eval_steps_per_s": evaluation,
@@ -138,7 +159,7 @@ def bench_bus(seconds: float = 3.0) -> dict[str, Any]:
 
 def run_bench(
     models: list[str] | None = None,
-    nsim: int = 8,
+    nsim: int = 16,
     threads: int | None = None,
     seconds: float = 4.0,
     iterations: int = 60,

@@ -322,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--models", nargs="+", default=None, metavar="NAME", help="characters (default: all)"
     )
-    bench.add_argument("--nsim", type=_positive_int, default=8, help="simulations per batch (8)")
+    bench.add_argument("--nsim", type=_positive_int, default=16, help="simulations per batch (16)")
     bench.add_argument(
         "--threads", type=_positive_int, default=None, help="threads (default: all CPUs)"
     )

@@ -155,13 +155,43 @@ class EpisodeRunner:
         states = record[:, self.n_substeps - 1 :: self.n_substeps, root : root + 7]
         return states, diverged | self._diverged(ids)
 
+    def _step_all(
+        self,
+        params: np.ndarray,
+        k: int,
+        diverged: np.ndarray,
+        fallen: np.ndarray,
+        steps: np.ndarray,
+    ) -> bool:
+        """Control step k for all simulations while none has ended, on the live arrays
+        (no copies); False, with nothing done, once one has ended or is about to."""
+        if diverged.any() or fallen.any():
+            return False
+        state = SimState(self._qpos, self._qvel, self._xpos)
+        if self.task.fallen(state).any():
+            return False
+        obs = self.task.observe(state)
+        t = np.full(self.n_sims, k * self.control_dt)
+        self._ctrl[:] = self.controller.targets(params, obs, t)
+        try:
+            self.batch.step(nstep=self.n_substeps)
+        except mj_batch.SimulationError as exc:
+            diverged[np.isin(np.arange(self.n_sims), exc.ids)] = True
+        diverged |= self._diverged(np.arange(self.n_sims))
+        steps[diverged] = k + 1
+        return True
+
     def _run_closed_loop(self, params: np.ndarray, ids: np.ndarray, n_control: int):
         root = self.scene.root_qpos_adr
         states = np.empty((len(ids), n_control, 7))
         diverged = np.zeros(len(ids), dtype=bool)
         fallen = np.zeros(len(ids), dtype=bool)
         steps = np.full(len(ids), n_control)
+        everyone = len(ids) == self.n_sims and np.array_equal(ids, np.arange(self.n_sims))
         for k in range(n_control):
+            if everyone and self._step_all(params, k, diverged, fallen, steps):
+                states[:, k] = self._qpos[:, root : root + 7]
+                continue
             running = ~(diverged | fallen)
             alive = ids[running]
             if len(alive) == 0:

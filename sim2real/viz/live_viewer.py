@@ -23,7 +23,7 @@ from sim2real.tasks.base import SimState
 #: how long the viewer's render thread needs to close its window [s]
 VIEWER_TEARDOWN_S = 0.5
 #: frames per second drawn while a candidate plays (it plays in real time regardless)
-FRAME_RATE_HZ = 8.0
+FRAME_RATE_HZ = 6.0
 #: seconds between frames while no candidate is waiting
 IDLE_FRAME_S = 0.5
 #: render flags turned off: with software GL (Xvfb) a frame costs ~30 ms of CPU
