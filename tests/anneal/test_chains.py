@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import signal
 from dataclasses import replace
 from pathlib import Path
 
@@ -103,11 +104,14 @@ def test_ray_engine_matches_the_local_engine(tmp_path: Path) -> None:
     (tmp_path / "local").mkdir()
     (tmp_path / "ray").mkdir()
     local = run_anneal(settings, progress=False)
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         remote = run_anneal(replace(settings, out=tmp_path / "ray", engine="ray"), progress=False)
     finally:
         ray.shutdown()
+        for number, handler in handlers.items():  # ray.init installs its own
+            signal.signal(number, handler)
     assert remote.result.fbest == local.result.fbest
     assert np.array_equal(remote.result.xbest, local.result.xbest)
     assert (tmp_path / "ray" / "anneal.csv").read_bytes() == (

@@ -186,13 +186,14 @@ def test_an_occasional_timeout_is_retried_and_counted(rig, onnx_path: Path) -> N
 
 
 def test_sigterm_ramps_to_rest_and_turns_torque_off(rig, onnx_path: Path) -> None:
+    before = signal.getsignal(signal.SIGTERM)
     timeline = Timeline()
     timeline.at(3.0, lambda: os.kill(os.getpid(), signal.SIGTERM))
     report, bus = _run(rig, OnnxPolicy(onnx_path), seconds=None, timeline=timeline)
     assert report.ok and report.stop_reason == "stop requested (signal)"
     assert report.torque_off_verified
     assert max(abs(v) for v in bus.read_state().position.values()) < 0.05
-    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # handler restored
+    assert signal.getsignal(signal.SIGTERM) == before  # the caller's handler is restored
 
 
 def test_late_cycles_are_counted_and_skipped_not_bunched(rig, onnx_path: Path) -> None:
