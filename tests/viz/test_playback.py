@@ -17,16 +17,28 @@ from sim2real.viz.playback import KEY_BACKSPACE, KEY_N, KEY_P, KEY_T, Playback
 SHIPPED = Path("models/spider/policy.json")
 
 
-def _sim2real_under_xvfb(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run `python -m sim2real ARGS` in a virtual X display, with the viewer's own GL."""
+def _python_under_xvfb(
+    *args: str, timeout: float = 300, server_args: str = ""
+) -> subprocess.CompletedProcess:
+    """Run `python ARGS` in a virtual X display, with the viewer's own GL.
+
+    Args:
+        server_args: more Xvfb options, e.g. ``-fbdir DIR`` to read the screen back.
+    """
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    screen = f"-screen 0 1280x720x24 {server_args}".strip()
     return subprocess.run(
-        ["xvfb-run", "-a", "-s", "-screen 0 1280x720x24", sys.executable, "-m", "sim2real", *args],
+        ["xvfb-run", "-a", "-s", screen, sys.executable, *args],
         capture_output=True,
         text=True,
         timeout=timeout,
         env=env,
     )
+
+
+def _sim2real_under_xvfb(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run `python -m sim2real ARGS` in a virtual X display."""
+    return _python_under_xvfb("-m", "sim2real", *args, timeout=timeout)
 
 
 def test_record_writes_a_playable_mp4_of_the_walk(tmp_path: Path) -> None:
@@ -89,22 +101,11 @@ def test_a_push_through_the_viewer_moves_the_spider_and_the_gait_goes_on(tmp_pat
     fbdir = tmp_path / "fb"
     fbdir.mkdir()
     screenshot = tmp_path / "push_in_viewer.png"
-    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
-    result = subprocess.run(
-        [
-            "xvfb-run",
-            "-a",
-            "-s",
-            f"-screen 0 1280x720x24 -fbdir {fbdir}",
-            sys.executable,
-            str(Path(__file__).with_name("push_in_viewer.py")),
-            str(screenshot),
-            str(fbdir),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=env,
+    result = _python_under_xvfb(
+        str(Path(__file__).with_name("push_in_viewer.py")),
+        str(screenshot),
+        str(fbdir),
+        server_args=f"-fbdir {fbdir}",
     )
     assert result.returncode == 0, result.stderr
     log = json.loads(result.stdout.strip().splitlines()[-1])
