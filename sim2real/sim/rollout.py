@@ -155,32 +155,6 @@ class EpisodeRunner:
         states = record[:, self.n_substeps - 1 :: self.n_substeps, root : root + 7]
         return states, diverged | self._diverged(ids)
 
-    def _step_all(
-        self,
-        params: np.ndarray,
-        k: int,
-        diverged: np.ndarray,
-        fallen: np.ndarray,
-        steps: np.ndarray,
-    ) -> bool:
-        """Control step k for all simulations while none has ended, on the live arrays
-        (no copies); False, with nothing done, once one has ended or is about to."""
-        if diverged.any() or fallen.any():
-            return False
-        state = SimState(self._qpos, self._qvel, self._xpos)
-        if self.task.fallen(state).any():
-            return False
-        obs = self.task.observe(state)
-        t = np.full(self.n_sims, k * self.control_dt)
-        self._ctrl[:] = self.controller.targets(params, obs, t)
-        try:
-            self.batch.step(nstep=self.n_substeps)
-        except mj_batch.SimulationError as exc:
-            diverged[np.isin(np.arange(self.n_sims), exc.ids)] = True
-        diverged |= self._diverged(np.arange(self.n_sims))
-        steps[diverged] = k + 1
-        return True
-
     def _run_closed_loop(self, params: np.ndarray, ids: np.ndarray, n_control: int):
         root = self.scene.root_qpos_adr
         states = np.empty((len(ids), n_control, 7))
@@ -189,28 +163,29 @@ class EpisodeRunner:
         steps = np.full(len(ids), n_control)
         everyone = len(ids) == self.n_sims and np.array_equal(ids, np.arange(self.n_sims))
         for k in range(n_control):
-            if everyone and self._step_all(params, k, diverged, fallen, steps):
-                states[:, k] = self._qpos[:, root : root + 7]
-                continue
             running = ~(diverged | fallen)
-            alive = ids[running]
-            if len(alive) == 0:
+            if not running.any():
                 states[:, k:] = self._qpos[ids, None, root : root + 7]
                 break
-            state = SimState(self._qpos[alive], self._qvel[alive], self._xpos[alive])
+            # while every simulation runs, work on the live arrays (no copies)
+            whole = everyone and bool(running.all())
+            rows = slice(None) if whole else ids[running]
+            state = SimState(self._qpos[rows], self._qvel[rows], self._xpos[rows])
             down = self.task.fallen(state)
-            if np.any(down):
-                fallen[np.flatnonzero(running)[down]] = True
-                steps[np.flatnonzero(running)[down]] = k
+            if down.any():
+                ended = np.flatnonzero(running)[down]
+                fallen[ended] = True
+                steps[ended] = k
+                running &= ~fallen
+                whole, rows = False, ids[running]
                 keep = ~down
-                alive, running = alive[keep], running & ~fallen
                 state = SimState(state.qpos[keep], state.qvel[keep], state.xpos[keep])
-            if len(alive):
+            if running.any():
                 obs = self.task.observe(state)
-                t = np.full(len(alive), k * self.control_dt)
-                self._ctrl[alive] = self.controller.targets(params[running], obs, t)
+                t = np.full(int(running.sum()), k * self.control_dt)
+                self._ctrl[rows] = self.controller.targets(params[running], obs, t)
                 try:
-                    self.batch.step(alive, nstep=self.n_substeps)
+                    self.batch.step(None if whole else rows, nstep=self.n_substeps)
                 except mj_batch.SimulationError as exc:
                     diverged[np.isin(ids, exc.ids)] = True
                 newly = running & ~diverged
