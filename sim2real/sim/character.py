@@ -56,13 +56,22 @@ def load_character(name_or_path: str | Path, terrain: str = "flat", seed: int = 
 
 
 def make_runner(
-    character: Character, n_sims: int, n_threads: int = 0, closed_loop: bool = False
+    character: Character,
+    n_sims: int,
+    n_threads: int = 0,
+    closed_loop: bool = False,
+    controller: Controller | None = None,
 ) -> EpisodeRunner:
-    """An EpisodeRunner for up to ``n_sims`` episodes of ``character`` at its control rate."""
+    """An EpisodeRunner for up to ``n_sims`` episodes of ``character`` at its control rate.
+
+    Args:
+        controller: drive the character with this one instead of its task's (e.g. the
+            passive baseline of ``evaluate --passive``).
+    """
     cfg = character.config
     return EpisodeRunner(
         character.scene,
-        character.controller,
+        controller or character.controller,
         character.task,
         cfg.control_dt,
         cfg.n_substeps,

@@ -26,7 +26,6 @@ from sim2real.controllers.hold import HoldController
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import load_policy
 from sim2real.sim.character import Character, load_character, make_runner, policy_params
-from sim2real.sim.rollout import EpisodeRunner
 from sim2real.sim.start import StartOffsets
 from sim2real.sim.terrain import check_terrain
 
@@ -82,12 +81,10 @@ def start_offsets(character: Character, trials: int, seed: int) -> StartOffsets:
     return StartOffsets(yaw, roll, speed)
 
 
-def _runner(character: Character, n: int, threads: int, passive: bool) -> EpisodeRunner:
-    runner = make_runner(character, n, threads)
-    if passive:
-        hold = character.scene.home_qpos[character.scene.joint_qpos_adr]
-        runner.controller = HoldController(character.scene.joint_names, hold)
-    return runner
+def _passive_controller(character: Character) -> HoldController:
+    """Every joint held at its home angle."""
+    hold = character.scene.home_qpos[character.scene.joint_qpos_adr]
+    return HoldController(character.scene.joint_names, hold)
 
 
 def evaluate_policy(
@@ -138,7 +135,8 @@ def evaluate_policy(
     }
     steps = np.zeros(trials)
     for character, rows in groups:
-        runner = _runner(character, len(rows), threads, passive)
+        controller = _passive_controller(character) if passive else None
+        runner = make_runner(character, len(rows), threads, controller=controller)
         start = starts.take(rows)
         batch = runner.run(np.repeat(params[None], len(rows), axis=0), seconds, noise[rows], start)
         for key in results:
