@@ -257,6 +257,16 @@ class TaskConfig:
 STEP_GROUPS = ("offset", "amplitude", "phase", "frequency", "weight", "bias")
 
 
+def _speed_range(table: TomlTable, key: str) -> tuple[float, float] | None:
+    """An optional [low, high] range of start speeds [m/s], both >= 0."""
+    if key not in table.data:
+        return None
+    speeds = table.pair(key)
+    if speeds[0] < 0.0:
+        raise ConfigError(f"{table.where(key)}: speeds are >= 0 m/s, got {list(speeds)}")
+    return speeds
+
+
 def load_task(folder: Path) -> TaskConfig:
     """Read and validate ``folder/task.toml``."""
     path = folder / "task.toml"
@@ -346,7 +356,7 @@ def load_task(folder: Path) -> TaskConfig:
         episodes_per_candidate=ann.integer("episodes_per_candidate", 1, low=1),
         start_heading_rad=math.radians(ann.number("start_heading_deg", 0.0, low=0.0, high=180.0)),
         start_lateral_m=ann.number("start_lateral_m", 0.0, low=0.0),
-        start_speed=ann.pair("start_speed") if "start_speed" in ann.data else None,
+        start_speed=_speed_range(ann, "start_speed"),
     )
     if anneal.rate >= 1.0:
         raise ConfigError(f"{ann.where('rate')}: must be < 1 so that T decreases")
@@ -372,9 +382,7 @@ def load_task(folder: Path) -> TaskConfig:
     init_noise = ev.number("init_noise_rad", 0.0, low=0.0)
     heading_deg = ev.number("heading_deg", 0.0, low=0.0, high=180.0)
     lean_deg = ev.number("lean_deg", 0.0, low=0.0, high=90.0)
-    start_speed = ev.pair("speed") if "speed" in ev.data else None
-    if start_speed is not None and start_speed[0] < 0.0:
-        raise ConfigError(f"{ev.where('speed')}: speeds are >= 0 m/s, got {list(start_speed)}")
+    start_speed = _speed_range(ev, "speed")
     ev.finish()
 
     urdf = _urdf_config(root.table("urdf", required=False), model_file)
