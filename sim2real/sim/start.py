@@ -32,11 +32,6 @@ class StartOffsets:
     speed: np.ndarray
     shift_y: np.ndarray | None = None
 
-    @classmethod
-    def none(cls, n: int) -> StartOffsets:
-        """n unperturbed starts."""
-        return cls(np.zeros(n), np.zeros(n), np.full(n, np.nan))
-
     def take(self, rows: np.ndarray | list[int]) -> StartOffsets:
         """The offsets of some episodes."""
         shift = None if self.shift_y is None else self.shift_y[rows]

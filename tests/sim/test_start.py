@@ -29,7 +29,7 @@ def test_turn_lean_and_speed() -> None:
 
 def test_nan_speed_keeps_the_home_speed() -> None:
     qpos, qvel = _home()
-    apply_start(qpos, qvel, 0, 0, StartOffsets.none(1))
+    apply_start(qpos, qvel, 0, 0, StartOffsets(np.zeros(1), np.zeros(1), np.full(1, np.nan)))
     assert np.allclose(qvel, _home()[1]) and np.allclose(qpos, _home()[0])
 
 
