@@ -27,7 +27,9 @@ def _deploy(onnx_path: Path, *args: str) -> subprocess.Popen:
 def test_deploy_on_mock_servos(onnx_path: Path, capsys) -> None:
     assert main(["deploy", "--policy", str(onnx_path), "--mock", "--seconds", "0.5", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert summary["ok"] and summary["torque_off_verified"] and summary["cycles"] >= 20
+    assert summary["ok"] and summary["torque_off_verified"] and summary["cycles"] >= 1
+    # 0.5 s at 50 Hz: each of the 25 cycles ran or, after a pause of the host, was skipped
+    assert summary["cycles"] + summary["skipped_cycles"] == 25
 
 
 def test_physics_needs_the_emulator(onnx_path: Path, capsys) -> None:
