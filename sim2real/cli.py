@@ -94,6 +94,13 @@ def _add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         default=0,
         help="layout seed of a rough or obstacle terrain (default 0)",
     )
+    parser.add_argument(
+        "--randomize",
+        action="store_true",
+        help="domain randomization: evaluate every candidate on the task.toml's [randomize] "
+        "copies (masses, ground friction, servo kp, joint friction, 0-2 control steps of "
+        "latency, terrain seeds) and score their mean",
+    )
     sched = parser.add_argument_group("schedule (defaults from task.toml [anneal])")
     sched.add_argument("--t-initial", type=_positive_float, help="start temperature (1.0)")
     sched.add_argument("--t-final", type=_positive_float, help="final temperature (0.001)")
@@ -286,6 +293,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=0,
         help="MuJoCo worker threads (default 0: all CPUs)",
     )
+    evaluate.add_argument(
+        "--servo-params",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a servo-parameter file (TOML [servo]: kp_scale, kv_scale, damping_scale, "
+        "friction_scale, latency_s), e.g. the rig's fit from `sim2real sysid`: every trial's "
+        "servos differ from the model as it says",
+    )
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
 
     demo = sub.add_parser(
@@ -436,6 +452,7 @@ def _anneal(args: argparse.Namespace, argv: Sequence[str]) -> int:
         ladder=args.ladder,
         engine=args.engine,
         ray_address=args.address,
+        randomize=args.randomize,
         command=shlex.join(["sim2real", *argv]),
     )
     _print_run(run_anneal(settings, progress=not args.quiet))
@@ -477,6 +494,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.seconds,
         args.threads,
         passive=args.passive,
+        servo_params=args.servo_params,
     )
     _print_evaluation(evaluation.summary(), args.json)
     return 0

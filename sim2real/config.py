@@ -213,6 +213,33 @@ class UrdfConfig:
 
 
 @dataclass(frozen=True)
+class RandomizeConfig:
+    """``[randomize]``: the randomized copies ``anneal --randomize`` evaluates each candidate on.
+
+    Each range is uniform; copy 0 is the nominal model and the others are drawn once
+    per run from its seed (sim/randomize.py).
+
+    Attributes:
+        copies: randomized copies of the model per candidate (its fitness is their mean).
+        mass_scale: every body's mass and inertia are scaled by a draw from this range.
+        friction_scale: every geom's sliding friction (contact with the ground).
+        kp_scale: every servo's position gain (actuator kp).
+        joint_friction_scale: every actuated joint's static friction (frictionloss).
+        latency_steps: command latency, a whole number of control steps in this range.
+        terrain_seeds: on a terrain other than flat, copy k rides the layout of seed
+            terrain_seed + k.
+    """
+
+    copies: int = 4
+    mass_scale: tuple[float, float] = (0.85, 1.15)
+    friction_scale: tuple[float, float] = (0.7, 1.3)
+    kp_scale: tuple[float, float] = (0.6, 1.1)
+    joint_friction_scale: tuple[float, float] = (0.5, 2.5)
+    latency_steps: tuple[int, int] = (0, 2)
+    terrain_seeds: bool = True
+
+
+@dataclass(frozen=True)
 class TaskConfig:
     """Everything a character's task.toml says, validated.
 
@@ -247,12 +274,16 @@ class TaskConfig:
     start_lean_rad: float = 0.0
     start_speed: tuple[float, float] | None = None
     urdf: UrdfConfig | None = None
+    randomize: RandomizeConfig | None = None
 
     @property
     def n_substeps(self) -> int:
         """Physics steps per control step."""
         return round(self.control_dt / self.sim_dt)
 
+
+#: actuator history sim2real keeps for command latency [s] (sim/servo.py)
+HISTORY_S = 0.1
 
 STEP_GROUPS = ("offset", "amplitude", "phase", "frequency", "weight", "bias")
 
@@ -386,6 +417,7 @@ def load_task(folder: Path) -> TaskConfig:
     ev.finish()
 
     urdf = _urdf_config(root.table("urdf", required=False), model_file)
+    randomize = _randomize_config(root.table("randomize", required=False), control_dt)
 
     terrain_table = root.table("terrain", required=False)
     terrains = {key: dict(value) for key, value in terrain_table.data.items()}
@@ -415,6 +447,7 @@ def load_task(folder: Path) -> TaskConfig:
         start_lean_rad=math.radians(lean_deg),
         start_speed=start_speed,
         urdf=urdf,
+        randomize=randomize,
     )
 
 
@@ -433,6 +466,42 @@ def _urdf_config(table: TomlTable, model_file: Path) -> UrdfConfig | None:
         kv=table.number("kv", default.kv, low=0.0),
         force=table.number("force", default.force, positive=True),
         armature=table.number("armature", default.armature, low=0.0),
+    )
+    table.finish()
+    return config
+
+
+def _randomize_config(table: TomlTable, control_dt: float) -> RandomizeConfig | None:
+    """``[randomize]``, or None when the task.toml has none."""
+    if not table.data:
+        return None
+    default = RandomizeConfig()
+
+    def scale(key: str) -> tuple[float, float]:
+        low, high = table.pair(key, getattr(default, key))
+        if low <= 0:
+            raise ConfigError(f"{table.where(key)}: scales must be > 0, got {[low, high]}")
+        return low, high
+
+    latency = table.pair("latency_steps", default.latency_steps)
+    if latency[0] < 0 or any(v != int(v) for v in latency):
+        raise ConfigError(
+            f"{table.where('latency_steps')}: expected whole control steps >= 0, "
+            f"got {list(latency)}"
+        )
+    if latency[1] * control_dt > HISTORY_S + 1e-12:
+        raise ConfigError(
+            f"{table.where('latency_steps')}: {int(latency[1])} steps of {control_dt} s exceed "
+            f"the {HISTORY_S} s of actuator history sim2real keeps"
+        )
+    config = RandomizeConfig(
+        copies=table.integer("copies", default.copies, low=1),
+        mass_scale=scale("mass_scale"),
+        friction_scale=scale("friction_scale"),
+        kp_scale=scale("kp_scale"),
+        joint_friction_scale=scale("joint_friction_scale"),
+        latency_steps=(int(latency[0]), int(latency[1])),
+        terrain_seeds=table.boolean("terrain_seeds", default.terrain_seeds),
     )
     table.finish()
     return config

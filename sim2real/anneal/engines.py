@@ -21,6 +21,8 @@ import numpy as np
 
 from sim2real.errors import ConfigError
 from sim2real.sim.character import Character, load_character, make_runner
+from sim2real.sim.randomize import Variants, draw_variants
+from sim2real.sim.scene import load_scene
 from sim2real.sim.start import StartOffsets, training_starts
 
 ENGINES = ("local", "ray")
@@ -35,27 +37,65 @@ class Engine(Protocol):
 
 
 class LocalEngine:
-    """Simulate up to ``n_candidates`` candidates per call on this machine's threads."""
+    """Simulate up to ``n_candidates`` candidates per call on this machine's threads.
+
+    Args:
+        randomize: evaluate each candidate on the task's ``[randomize]`` copies too
+            (sim/randomize.py): its fitness is the mean over starts x copies.
+    """
 
     def __init__(
-        self, character: Character, n_candidates: int, seconds: float, seed: int, threads: int = 0
+        self,
+        character: Character,
+        n_candidates: int,
+        seconds: float,
+        seed: int,
+        threads: int = 0,
+        randomize: bool = False,
     ) -> None:
         self.seconds = seconds
         self.starts: StartOffsets | None = training_starts(character.config.anneal, seed)
-        per_candidate = 1 if self.starts is None else len(self.starts.yaw)
+        self.n_starts = 1 if self.starts is None else len(self.starts.yaw)
+        self.variants = run_variants(character, seed) if randomize else None
+        self.n_copies = 1 if self.variants is None else self.variants.copies
+        per_candidate = self.n_starts * self.n_copies
         self.runner = make_runner(character, n_candidates * per_candidate, threads)
+        if self.variants is not None:
+            self.runner.randomize(self.variants, terrain_models(character, self.variants))
 
     def evaluate(self, candidates: np.ndarray) -> tuple[np.ndarray, int]:
-        if self.starts is None:
-            score = self.runner.run(candidates, self.seconds).score
-            return score.fitness, int(score.diverged.sum())
-        per = len(self.starts.yaw)
+        per = self.n_starts * self.n_copies
         params = np.repeat(candidates, per, axis=0)
-        score = self.runner.run(params, self.seconds, start=self.starts.tile(len(candidates))).score
+        start = None
+        if self.starts is not None:  # episode j of a candidate: start j // copies
+            start = self.starts.take(np.arange(len(params)) // self.n_copies % self.n_starts)
+        score = self.runner.run(params, self.seconds, start=start).score
         return score.fitness.reshape(-1, per).mean(axis=1), int(score.diverged.sum())
 
     def close(self) -> None:
         pass
+
+
+def run_variants(character: Character, seed: int) -> Variants:
+    """The randomized copies of a run of ``character`` with ``seed``."""
+    config = character.config.randomize
+    if config is None:
+        raise ConfigError(
+            f"--randomize: {character.config.path} has no [randomize] section; add one "
+            "(copies, mass_scale, friction_scale, kp_scale, joint_friction_scale, "
+            "latency_steps: see models/spider/task.toml)"
+        )
+    return draw_variants(config, seed, character.config.control_dt, character.terrain_seed)
+
+
+def terrain_models(character: Character, variants: Variants) -> list | None:
+    """One model per copy when the copies ride their own terrain layouts, else None."""
+    if character.terrain == "flat" or len(set(variants.terrain_seed.tolist())) == 1:
+        return None
+    return [
+        load_scene(character.config, character.terrain, int(seed)).model
+        for seed in variants.terrain_seed
+    ]
 
 
 class RayEngine:
@@ -76,6 +116,7 @@ class RayEngine:
         seed: int,
         workers: int | None = None,
         address: str | None = None,
+        randomize: bool = False,
     ) -> None:
         try:
             import ray
@@ -91,7 +132,7 @@ class RayEngine:
         chunk = -(-n_candidates // n_workers)
         actor = ray.remote(num_cpus=1)(_RayRider)
         self.actors = [
-            actor.remote(character, terrain, terrain_seed, chunk, seconds, seed)
+            actor.remote(character, terrain, terrain_seed, chunk, seconds, seed, randomize)
             for _ in range(n_workers)
         ]
         self.chunk = chunk
@@ -121,9 +162,10 @@ class _RayRider:
         n_candidates: int,
         seconds: float,
         seed: int,
+        randomize: bool,
     ) -> None:
         loaded = load_character(character, terrain, terrain_seed)
-        self.engine = LocalEngine(loaded, n_candidates, seconds, seed, threads=1)
+        self.engine = LocalEngine(loaded, n_candidates, seconds, seed, 1, randomize)
 
     def evaluate(self, candidates: np.ndarray) -> tuple[np.ndarray, int]:
         return self.engine.evaluate(candidates)
@@ -138,7 +180,9 @@ def make_engine(
 ) -> Engine:
     """The engine ``kind`` for a run's ``settings`` (anneal/run.py AnnealSettings)."""
     if kind == "local":
-        return LocalEngine(character, n_candidates, seconds, settings.seed, settings.threads)
+        return LocalEngine(
+            character, n_candidates, seconds, settings.seed, settings.threads, settings.randomize
+        )
     if kind == "ray":
         return RayEngine(
             settings.character,
@@ -148,5 +192,6 @@ def make_engine(
             seconds,
             settings.seed,
             address=settings.ray_address,
+            randomize=settings.randomize,
         )
     raise ConfigError(f"--engine {kind!r}: valid engines are {', '.join(ENGINES)}")

@@ -30,7 +30,7 @@ from tqdm import tqdm
 from sim2real.anneal.annealer import Annealer, AnnealResult, LogRow
 from sim2real.anneal.chains import ChainSet
 from sim2real.anneal.checkpoint import load_checkpoint, save_checkpoint
-from sim2real.anneal.engines import make_engine
+from sim2real.anneal.engines import make_engine, run_variants
 from sim2real.anneal.schedule import Schedule
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import save_policy
@@ -65,6 +65,8 @@ class AnnealSettings:
         scheme, exchange_every, ladder: how the chains share (independent / tempering).
         engine: "local" (threads) or "ray" (``ray_address``: a cluster; None: local Ray).
             The engine never changes the result.
+        randomize: evaluate each candidate on the task's ``[randomize]`` copies
+            (domain randomization, sim/randomize.py).
     """
 
     character: str
@@ -95,6 +97,7 @@ class AnnealSettings:
     ladder: float = 10.0
     engine: str = "local"
     ray_address: str | None = None
+    randomize: bool = False
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:
@@ -242,6 +245,12 @@ def run_anneal(
         "terrain": settings.terrain,
         "terrain_seed": settings.terrain_seed,
     }
+    if settings.randomize:
+        variants = getattr(engine, "variants", None) or run_variants(character, settings.seed)
+        provenance["randomize"] = {
+            **asdict(character.config.randomize),
+            "variants": variants.summary(),
+        }
     if settings.chains > 1:
         provenance["chains"] = {
             "chains": settings.chains,

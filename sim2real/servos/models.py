@@ -170,6 +170,8 @@ XL430_W250 = ServoModel(
         voltage_range_v=(6.5, 12.0),
         gear_ratio=258.5,
         mass_kg=0.0572,
+        rotor_inertia_kg_m2=8e-8,  # estimate -> armature 0.0053 kg·m²
+        friction_nm=0.03,  # estimate, ~2 % of stall
     ),
     operating_modes=(VELOCITY_MODE, POSITION_MODE, EXTENDED_POSITION_MODE, PWM_MODE),
 )
@@ -189,6 +191,8 @@ XM430_W350 = ServoModel(
         gear_ratio=353.5,
         mass_kg=0.082,
         current_unit_a=0.00269,
+        rotor_inertia_kg_m2=1e-7,  # estimate (larger motor) -> armature 0.0125 kg·m²
+        friction_nm=0.08,  # estimate, ~2 % of stall
     ),
     operating_modes=(
         CURRENT_MODE,
@@ -215,6 +219,8 @@ XL330_M288 = ServoModel(
         gear_ratio=288.35,
         mass_kg=0.018,
         current_unit_a=0.001,
+        rotor_inertia_kg_m2=2e-8,  # estimate (small motor) -> armature 0.0017 kg·m²
+        friction_nm=0.01,  # estimate, ~2 % of stall
     ),
     operating_modes=(
         CURRENT_MODE,

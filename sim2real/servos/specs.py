@@ -26,6 +26,11 @@ class ServoSpec:
         velocity_unit_rpm: one count of Present Velocity [rev/min].
         current_unit_a: one count of Present Current [A], None when the model reports
             Present Load (per mille of the maximum torque) instead.
+        rotor_inertia_kg_m2: the motor rotor's inertia [kg·m²] (not published: an
+            estimate for a coreless motor of the servo's size); seen at the output as
+            ``armature = rotor_inertia * gear_ratio**2``.
+        friction_nm: static friction of the gearbox at the output [N·m] (not published:
+            estimated as ~2 % of the stall torque; identify it with ``sim2real sysid``).
     """
 
     stall_torque_nm: float
@@ -39,6 +44,8 @@ class ServoSpec:
     position_ticks: tuple[int, int] = (0, 4095)
     velocity_unit_rpm: float = 0.229
     current_unit_a: float | None = None
+    rotor_inertia_kg_m2: float = 8e-8
+    friction_nm: float = 0.03
 
     @property
     def rad_per_tick(self) -> float:
@@ -48,6 +55,11 @@ class ServoSpec:
     def velocity_unit_rad_s(self) -> float:
         """One count of Present Velocity [rad/s]."""
         return self.velocity_unit_rpm * 2.0 * math.pi / 60.0
+
+    @property
+    def armature_kg_m2(self) -> float:
+        """Rotor inertia reflected through the gearbox [kg·m²]."""
+        return self.rotor_inertia_kg_m2 * self.gear_ratio**2
 
     def stall_torque_at(self, voltage_v: float) -> float:
         """Stall torque [N·m] at ``voltage_v``, scaled linearly from the rated voltage."""

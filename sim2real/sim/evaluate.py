@@ -15,7 +15,7 @@ its home angle: the baseline that shows what the controller itself achieves.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from sim2real.controllers.hold import HoldController
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import load_policy
 from sim2real.sim.character import Character, load_character, make_runner, policy_params
+from sim2real.sim.servo import deviate_model, load_servo_params
 from sim2real.sim.start import StartOffsets
 from sim2real.sim.terrain import check_terrain
 
@@ -39,6 +40,7 @@ class Evaluation:
     seconds: float
     seeds: list[int]
     passive: bool
+    servo: dict[str, float] | None
     distance: np.ndarray
     lateral: np.ndarray
     fitness: np.ndarray
@@ -55,6 +57,7 @@ class Evaluation:
             "trials": len(self.distance),
             "seconds": self.seconds,
             "seeds": self.seeds,
+            "servo_params": self.servo,
             "distance_mean_m": float(np.mean(self.distance)),
             "distance_min_m": float(np.min(self.distance)),
             "distance_max_m": float(np.max(self.distance)),
@@ -95,13 +98,17 @@ def evaluate_policy(
     seconds: float | None = None,
     threads: int = 0,
     passive: bool = False,
+    servo_params: Path | str | None = None,
 ) -> Evaluation:
     """Run ``trials`` episodes of the policy file ``source`` (see the module docstring).
 
     Args:
         source: a policy.json; with ``passive``, a character name or folder also works.
+        servo_params: a servo-parameter file (sim/servo.py): the servos of every trial
+            differ from the model as it says (e.g. the rig's values from ``sysid``).
     """
     check_terrain(terrain)
+    deviation = None if servo_params is None else load_servo_params(servo_params)
     if passive and not str(source).endswith(".json"):
         name: str | Path = character_dir(source)
         params = np.zeros(0)
@@ -135,6 +142,8 @@ def evaluate_policy(
     }
     steps = np.zeros(trials)
     for character, rows in groups:
+        if deviation is not None:
+            deviate_model(character.scene.model, deviation)
         controller = _passive_controller(character) if passive else None
         runner = make_runner(character, len(rows), threads, controller=controller)
         start = starts.take(rows)
@@ -148,6 +157,7 @@ def evaluate_policy(
         seconds=seconds,
         seeds=seeds,
         passive=passive,
+        servo=None if deviation is None else asdict(deviation),
         distance=results["distance"],
         lateral=results["lateral"],
         fitness=results["fitness"],

@@ -19,6 +19,7 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from sim2real.controllers.base import Controller
+from sim2real.sim.randomize import Variants, apply_variants
 from sim2real.sim.scene import Scene
 from sim2real.sim.start import StartOffsets, apply_start
 from sim2real.tasks.base import EpisodeScore, RootTrajectory, SimState, Task
@@ -84,6 +85,10 @@ class EpisodeRunner:
         self._xpos = self.batch.bind("xpos")
         self._ctrl = self.batch.bind("ctrl")
         self._warning_ids = [int(w) for w in _DIVERGENCE_WARNINGS]
+
+    def randomize(self, variants: Variants, terrain_models: list | None = None) -> None:
+        """Run simulation i on randomized copy ``i % variants.copies`` (sim/randomize.py)."""
+        apply_variants(self.batch, self.scene.model, variants, terrain_models)
 
     def _reset(
         self, ids: np.ndarray, joint_noise: np.ndarray | None, start: StartOffsets | None

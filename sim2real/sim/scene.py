@@ -16,6 +16,7 @@ import numpy as np
 
 from sim2real.config import TaskConfig
 from sim2real.errors import ConfigError
+from sim2real.sim.servo import history_samples
 from sim2real.sim.terrain import add_terrain
 from sim2real.tasks.base import ModelIndex
 
@@ -100,8 +101,22 @@ def load_scene(task: TaskConfig, terrain: str = "flat", seed: int = 0) -> Scene:
 
         attach_urdf(spec, task)
     add_terrain(spec, terrain, seed, task.terrains.get(terrain, {}), task.path)
+    keep_actuator_history(spec)
     model = compile_spec(spec, task.scene_file, task.model_file)
     return index_scene(model, task)
+
+
+def keep_actuator_history(spec: mujoco.MjSpec) -> None:
+    """Give every actuator a history buffer, so that its latency can be set per simulation.
+
+    With its delay left at 0 an actuator acts exactly as one without history (checked
+    bit for bit); randomization, servo-parameter files and sysid then set
+    ``actuator_delay`` on the compiled model (sim/servo.py).
+    """
+    samples = history_samples(spec.option.timestep)
+    for actuator in spec.actuators:
+        if actuator.nsample == 0:
+            actuator.nsample = samples
 
 
 def index_scene(model: mujoco.MjModel, task: TaskConfig) -> Scene:
