@@ -391,10 +391,12 @@ def build_parser() -> argparse.ArgumentParser:
     from sim2real.cli_deploy import add_deploy_parsers
     from sim2real.cli_hw import add_hw_parser
     from sim2real.cli_import import add_import_parser
+    from sim2real.cli_sysid import add_sysid_parsers
 
     add_deploy_parsers(sub)
     add_hw_parser(sub)
     add_import_parser(sub)
+    add_sysid_parsers(sub)
     return parser
 
 
@@ -730,6 +732,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "deploy": lambda: _deploy(args),
         "hw": lambda: _hw(args),
         "import-x3d": lambda: args.run(args),
+        "sysid": lambda: args.run(args),
+        "compare": lambda: args.run(args),
     }
     try:
         return commands[args.command]()

@@ -56,6 +56,14 @@ def add_deploy_parsers(sub: argparse._SubParsersAction) -> None:
         help="with --emulator: the servos move a MuJoCo simulation of the rig",
     )
     deploy.add_argument(
+        "--servo-params",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="with --emulator --physics: the virtual servos differ from sim2real's servo "
+        "model as this servo-parameter file says (plays a real rig for `sim2real sysid`)",
+    )
+    deploy.add_argument(
         "--seconds",
         type=float,
         default=None,
@@ -88,6 +96,10 @@ def run_deploy(args: argparse.Namespace) -> int:
 
     if args.physics and not args.emulator:
         raise ConfigError("--physics needs --emulator")
+    if args.servo_params is not None and not args.physics:
+        raise ConfigError("--servo-params needs --emulator --physics")
+    if args.servo_params is not None and not args.servo_params.is_file():
+        raise ConfigError(f"--servo-params {args.servo_params}: no such file")
     if args.seconds is not None and not args.seconds > 0:
         raise ConfigError(f"--seconds {args.seconds}: must be > 0")
     rig = load_rig(args.rig or default_rig_path())
@@ -97,7 +109,8 @@ def run_deploy(args: argparse.Namespace) -> int:
     if args.emulator:
         from sim2real.emulator.process import EmulatorProcess
 
-        emulator = EmulatorProcess(rig.path, physics=args.physics).start()
+        extra = [] if args.servo_params is None else ["--servo-params", str(args.servo_params)]
+        emulator = EmulatorProcess(rig.path, physics=args.physics, extra=extra).start()
     try:
         if args.mock:
             from sim2real.hal.mock import MockBus
@@ -114,7 +127,8 @@ def run_deploy(args: argparse.Namespace) -> int:
         if emulator is not None:
             final = emulator.stop()
             if args.physics:
-                report_extra = {k: final.get(k) for k in ("distance_m", "lateral_m", "upright")}
+                keys = ("distance_m", "lateral_m", "upright", "physics_lag_s", "servo_params")
+                report_extra = {k: final.get(k) for k in keys}
             else:
                 report_extra = {}
     if emulator is not None:

@@ -130,6 +130,15 @@ def add_hw_parser(sub: argparse._SubParsersAction) -> None:
     )
     emulate.add_argument("--terrain", default="flat", help="terrain of the physics (flat)")
     emulate.add_argument(
+        "--servo-params",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="with --physics: a servo-parameter file (TOML [servo]: kp_scale, kv_scale, "
+        "damping_scale, friction_scale, latency_s) that makes the servos differ from "
+        "sim2real's servo model, as a real rig's do",
+    )
+    emulate.add_argument(
         "--wire-timing",
         action="store_true",
         help="delay replies by their bytes' time at the baud + return delay",
@@ -531,8 +540,20 @@ def cmd_emulate(args: argparse.Namespace) -> int:
         unplug_at=args.unplug_at,
         seed=args.seed,
     )
+    servo = None
+    if args.servo_params is not None:
+        if not args.physics:
+            raise ConfigError("--servo-params needs --physics (the servos then move MuJoCo)")
+        from sim2real.sim.servo import load_servo_params
+
+        servo = load_servo_params(args.servo_params)
     emulator = Emulator(
-        rig, physics=args.physics, wire_timing=args.wire_timing, faults=faults, terrain=args.terrain
+        rig,
+        physics=args.physics,
+        wire_timing=args.wire_timing,
+        faults=faults,
+        terrain=args.terrain,
+        servo=servo,
     )
     print(emulator.path, flush=True)
 

@@ -259,6 +259,7 @@ class DeployLoop:
             self._wait_until(deadline)
             began = self.clock()
             state = self.bus.read_state()
+            read = self.clock()
             errors = state.errors if state.errors is not None else self.bus.read_errors()
             fault = self.bus.fault_from_errors(errors)
             if fault is not None:
@@ -267,6 +268,7 @@ class DeployLoop:
             raw = self.policy.targets(k * self.dt, obs)
             targets = safety.apply(raw)
             self._send(targets)
+            sent = self.clock()
             self._read_health()
             ended = self.clock()
             overrun = ended > deadline + self.dt
@@ -275,7 +277,8 @@ class DeployLoop:
             if self.report.cycles:
                 self.report.periods_s.append(period)
             previous = began
-            self._log(began - start, k, period, ended - began, overrun, targets, state)
+            timing = (period, ended - began, read - began, sent - began)
+            self._log(began - start, k, timing, overrun, targets, state)
             self.report.cycles += 1
             k += 1
             behind = int((self.clock() - start) // self.dt)
@@ -288,21 +291,24 @@ class DeployLoop:
         if self.stop_requested:
             self.report.stop_reason = "stop requested (signal)"
 
-    def _log(self, t, k, period, work, overrun, targets, state) -> None:
-        """One telemetry row; ``t``, ``period`` and ``work`` in seconds (written as ms)."""
+    def _log(self, t, k, timing, overrun, targets, state) -> None:
+        """One telemetry row; ``t`` and ``timing`` (period, work, read, sent) in seconds."""
         temps = [h.temperature_c for h in self._health] or [float("nan")]
         volts = [h.voltage_v for h in self._health] or [float("nan")]
+        period, work, read, sent = (1000.0 * v for v in timing)
         self.telemetry.write(
             t,
             k,
-            period * 1000.0,
-            work * 1000.0,
+            period,
+            work,
             overrun,
             targets,
             [state.position[n] for n in self.names],
             [state.load[n] for n in self.names],
             max(temps),
             min(volts),
+            read_ms=read,
+            sent_ms=sent,
         )
 
     # --- stopping ---------------------------------------------------------------------

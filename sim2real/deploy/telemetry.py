@@ -2,10 +2,12 @@
 
 Columns: t_s (since the loop started), cycle, period_ms (since the previous
 cycle), work_ms (read -> act -> write), overrun (1 when the cycle ended after its
-deadline), then target_<joint> [rad], position_<joint> [rad], load_<joint>
-(fraction of stall torque) for every joint, then the last health reading:
-max_temperature_c, min_voltage_v. A killed process leaves every row written so
-far; the file is plain CSV for numpy, pandas or a spreadsheet.
+deadline), read_ms (when the state read returned) and sent_ms (when the targets'
+sync write went out), both after the cycle began; then target_<joint> [rad],
+position_<joint> [rad] and load_<joint> (fraction of stall torque) for every
+joint; then the last health reading: max_temperature_c, min_voltage_v. A killed
+process leaves every row written so far; the file is plain CSV for numpy, pandas
+or a spreadsheet. ``sim2real sysid`` and ``sim2real compare`` read it.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ class TelemetryWriter:
     def columns(self) -> list[str]:
         names = self.joint_names
         return (
-            ["t_s", "cycle", "period_ms", "work_ms", "overrun"]
+            ["t_s", "cycle", "period_ms", "work_ms", "overrun", "read_ms", "sent_ms"]
             + [f"target_{n}" for n in names]
             + [f"position_{n}" for n in names]
             + [f"load_{n}" for n in names]
@@ -60,10 +62,13 @@ class TelemetryWriter:
         loads: Sequence[float],
         temperature: float,
         voltage: float,
+        read_ms: float = float("nan"),
+        sent_ms: float = float("nan"),
     ) -> None:
         if self._handle is None:
             return
         row = [f"{t:.5f}", cycle, f"{period_ms:.3f}", f"{work_ms:.3f}", int(overrun)]
+        row += [f"{read_ms:.3f}", f"{sent_ms:.3f}"]
         row += [f"{v:.5f}" for v in targets]
         row += [f"{v:.5f}" for v in positions]
         row += [f"{v:.4f}" for v in loads]

@@ -6,10 +6,19 @@ mapping, directions and zero offsets. The rig is stepped at the model's physics
 step to keep up with the bus clock, and each servo's Present Position, Velocity
 and Load come back from the joint. The root body's displacement along its start
 heading is the dry-run's distance.
+
+The joints and actuators follow sim2real's servo model of the rig (sim/servo.py:
+the rig file's servo model, gains and supply voltage give kp, kv, the torque
+limit, the torque-speed line, armature and friction). A servo-parameter file
+(``servo``, a ``ServoDeviation``) makes these servos differ from that model, as a
+real rig does: scaled kp, kv, damping, friction, and command latency (MuJoCo's
+actuator delay). Tests play "the real rig" this way with parameters the simulator
+does not know.
 """
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any
 
 import mujoco
@@ -18,6 +27,7 @@ import numpy as np
 from sim2real.emulator.chain import VirtualChain
 from sim2real.rig import RigConfig
 from sim2real.sim.character import load_character
+from sim2real.sim.servo import ServoDeviation, rig_actuator
 from sim2real.tasks.base import heading
 
 #: at most this much simulated time per advance [s]: a VM pause (30-80 ms here) is caught
@@ -29,7 +39,12 @@ class RigPhysics:
     """A MuJoCo simulation of ``rig.character`` whose actuators obey the chain's servos."""
 
     def __init__(
-        self, rig: RigConfig, chain: VirtualChain, terrain: str = "flat", seed: int = 0
+        self,
+        rig: RigConfig,
+        chain: VirtualChain,
+        terrain: str = "flat",
+        seed: int = 0,
+        servo: ServoDeviation | None = None,
     ) -> None:
         character = load_character(rig.character, terrain, seed)
         self.scene = character.scene
@@ -54,6 +69,9 @@ class RigPhysics:
             )
         for device, _, _, _, _ in self.joints:
             device.externally_driven = True
+        self.servo = servo or ServoDeviation()
+        self.actuator = self.servo.apply(rig_actuator(rig))
+        self._set_servo_model()
         self.sim_time = 0.0
         self.lag_s = 0.0
         self._last_now = 0.0
@@ -67,6 +85,19 @@ class RigPhysics:
             device.regs["goal_position"] = device.regs["present_position"]
             device._sync_presents()
 
+    def _set_servo_model(self) -> None:
+        """The rig's servo model (with its deviation) on every servo joint and actuator."""
+        m, a = self.model, self.actuator
+        for _, act, _, dof, _ in self.joints:
+            m.actuator_forcerange[act] = (-a.torque_limit_nm, a.torque_limit_nm)
+            m.dof_damping[dof] = a.damping
+            m.dof_armature[dof] = a.armature
+            m.dof_frictionloss[dof] = a.frictionloss
+            m.actuator_delay[act] = a.latency_s
+        mujoco.mj_setConst(m, self.data)  # uses the data as scratch: start it again
+        mujoco.mj_resetDataKeyframe(m, self.data, self.scene.home_key_id)
+        mujoco.mj_forward(m, self.data)
+
     def _apply_servos(self) -> None:
         m, d = self.model, self.data
         for device, act, _, _, cal in self.joints:
@@ -75,7 +106,8 @@ class RigPhysics:
                 kp = kv = 0.0
                 target = d.ctrl[act]
             else:
-                kp, kv = device.kp, device.kv
+                kp = device.kp * self.servo.kp_scale
+                kv = device.kv * self.servo.kv_scale
                 ticks = goal / cal.rad_per_tick
                 target = cal.direction * (ticks - cal.zero_ticks) * cal.rad_per_tick
             m.actuator_gainprm[act, 0] = kp
@@ -130,4 +162,5 @@ class RigPhysics:
             "sim_seconds": self.sim_time,
             "physics_lag_s": self.lag_s,
             "upright": up > 0.0,
+            "servo_params": asdict(self.servo),
         }

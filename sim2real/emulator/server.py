@@ -65,6 +65,8 @@ class Emulator:
         physics: move the servos by MuJoCo (needs the rig's character model).
         wire_timing: delay replies as a real bus would.
         faults: faults to inject.
+        servo: with physics, how the servos differ from sim2real's servo model (a
+            ``sim2real.sim.servo.ServoDeviation``, e.g. from a servo-parameter file).
         device_params: extra ``ServoDevice`` keyword arguments (e.g. motor params).
     """
 
@@ -75,6 +77,7 @@ class Emulator:
         wire_timing: bool = False,
         faults: Faults | None = None,
         terrain: str = "flat",
+        servo: Any = None,
     ) -> None:
         self.rig = rig
         self.faults = faults or Faults()
@@ -95,7 +98,7 @@ class Emulator:
         if physics:
             from sim2real.emulator.physics import RigPhysics
 
-            self.physics = RigPhysics(rig, self.chain, terrain=terrain)
+            self.physics = RigPhysics(rig, self.chain, terrain=terrain, servo=servo)
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         os.set_blocking(self.master, False)

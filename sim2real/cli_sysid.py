@@ -1,0 +1,239 @@
+"""``sim2real sysid`` and ``sim2real compare``: the servo model against a rig's telemetry."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import shlex
+import sys
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from sim2real.errors import ConfigError
+
+
+def add_sysid_parsers(sub: argparse._SubParsersAction) -> None:
+    """Add ``sysid`` and ``compare`` to the CLI's subcommands."""
+    sysid = sub.add_parser(
+        "sysid",
+        help="fit the servo model (kp, damping, friction, latency) to a deploy run's telemetry",
+        description="Replay the targets of a `sim2real deploy --log` run on the rig's character "
+        "in MuJoCo and anneal the servo deviation (kp scale, damping scale, friction scale, "
+        "latency) that makes the simulated joint angles match the logged ones. Writes "
+        "servo_fit.toml (a servo-parameter file for evaluate/emulate --servo-params), "
+        "servo_fit.xml (an MJCF default class with the fitted values), sysid.json, sysid.csv "
+        "and compare.png into --out, and reports the replay RMSE before and after.",
+    )
+    sysid.add_argument("--log", type=Path, required=True, help="telemetry CSV of a deploy run")
+    _add_rig_flags(sysid)
+    sysid.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="directory for the results (default: <log>_sysid next to the log)",
+    )
+    sysid.add_argument(
+        "--iterations",
+        type=int,
+        default=400,
+        help="annealing iterations, half coarse, half fine (default 400: a few minutes)",
+    )
+    sysid.add_argument("--seed", type=int, default=0, help="the fit's random seed (default 0)")
+    sysid.add_argument(
+        "--class-name",
+        default="servo",
+        help="name of the MJCF default class in servo_fit.xml (default servo)",
+    )
+    sysid.add_argument("--quiet", action="store_true", help="no progress bar")
+    sysid.add_argument("--json", action="store_true", help="print the report as JSON")
+    sysid.set_defaults(run=run_sysid)
+
+    compare = sub.add_parser(
+        "compare",
+        help="plot measured against simulated joint angles of a deploy run, per joint",
+        description="Replay a `sim2real deploy --log` run on the rig's character with the "
+        "nominal servo model (and with --servo-params FILE, e.g. sysid's servo_fit.toml) and "
+        "plot the logged joint angles against the simulated ones, one panel per joint; "
+        "prints the RMSE of each.",
+    )
+    compare.add_argument("telemetry", type=Path, help="telemetry CSV of a deploy run")
+    _add_rig_flags(compare)
+    compare.add_argument(
+        "--servo-params",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also replay with these servo parameters (TOML [servo], e.g. servo_fit.toml)",
+    )
+    compare.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="PNG to write (default: <telemetry>_compare.png next to it)",
+    )
+    compare.add_argument(
+        "--seconds",
+        type=float,
+        default=4.0,
+        help="plot the first X s of the run (default 4; 0: all of it); RMSEs use all of it",
+    )
+    compare.add_argument("--json", action="store_true", help="print the RMSEs as JSON")
+    compare.set_defaults(run=run_compare)
+
+
+def _add_rig_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--rig",
+        type=Path,
+        default=None,
+        help="rig file the run was logged on (default: the bundled hardware/spider_rig.toml)",
+    )
+    parser.add_argument(
+        "--terrain", default="flat", help="the ground the run was on (default flat)"
+    )
+    parser.add_argument(
+        "--threads", type=int, default=0, help="MuJoCo worker threads (default 0: all CPUs)"
+    )
+
+
+def _setup(log: Path, args: argparse.Namespace, n_sims: int):
+    from sim2real.rig import default_rig_path, load_rig
+    from sim2real.sim.character import load_character
+    from sim2real.sim.sysid import Replay, load_telemetry
+    from sim2real.sim.terrain import check_terrain
+
+    check_terrain(args.terrain)
+    rig = load_rig(args.rig or default_rig_path())
+    telemetry = load_telemetry(log)
+    character = load_character(rig.character, args.terrain)
+    return rig, character, telemetry, Replay(character, telemetry, n_sims, args.threads)
+
+
+def run_sysid(args: argparse.Namespace) -> int:
+    """Run ``sysid``; returns the exit status."""
+    from tqdm import tqdm
+
+    from sim2real.policy.policy_file import atomic_write_text
+    from sim2real.sim.servo import ServoDeviation, default_class_xml, model_actuator
+    from sim2real.sim.sysid import fit
+
+    if args.iterations < 2:
+        raise ConfigError(f"--iterations {args.iterations}: needs at least 2")
+    out = args.out or args.log.with_name(args.log.stem + "_sysid")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create it ({exc.strerror})") from exc
+    rig, character, telemetry, replay = _setup(args.log, args, n_sims=8)
+    bar = tqdm(total=args.iterations, desc="sysid", unit="it", disable=args.quiet, file=sys.stderr)
+
+    def progress(iteration: int, best_rmse: float) -> None:
+        bar.update(iteration - bar.n)
+        bar.set_postfix_str(f"rmse {best_rmse * 57.29578:.3f} deg")
+
+    result = fit(replay, iterations=args.iterations, seed=args.seed, on_iteration=progress)
+    bar.close()
+    nominal = model_actuator(character.scene.model)
+    fitted = result.fitted.apply(nominal)
+    command = shlex.join(["sim2real", "sysid", *sys.argv[2:]]) if sys.argv[1:2] == ["sysid"] else ""
+    note = (
+        f"fitted by sim2real sysid to {args.log} ({telemetry.seconds:.1f} s, rig {rig.name}): "
+        f"replay RMSE {result.summary()['rmse_before_deg']:.3f} -> "
+        f"{result.summary()['rmse_after_deg']:.3f} deg"
+    )
+    atomic_write_text(out / "servo_fit.toml", result.fitted.to_toml(note))
+    atomic_write_text(out / "servo_fit.xml", default_class_xml(args.class_name, fitted, note))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["iteration", "rmse_rad"])
+    writer.writerows((i, repr(r)) for i, r in result.log)
+    atomic_write_text(out / "sysid.csv", buffer.getvalue())
+    report: dict[str, Any] = {
+        "log": str(args.log),
+        "rig": str(rig.path),
+        "character": character.name,
+        "seconds_of_telemetry": telemetry.seconds,
+        "cycles": len(telemetry.t),
+        "cycles_used": int(replay.valid.sum()),
+        **result.summary(),
+        "nominal_actuator": asdict(nominal),
+        "fitted_actuator": asdict(fitted),
+        "files": [str(out / n) for n in ("servo_fit.toml", "servo_fit.xml", "sysid.csv")],
+        "command": command,
+    }
+    png = _try_compare_plot(
+        replay, {"nominal": ServoDeviation(), "fitted": result.fitted}, out / "compare.png"
+    )
+    if png is not None:
+        report["files"].append(str(png))
+    atomic_write_text(out / "sysid.json", json.dumps(report, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(report))
+    else:
+        f = result.fitted
+        print(
+            f"replay RMSE {report['rmse_before_deg']:.3f} deg (nominal servo model) -> "
+            f"{report['rmse_after_deg']:.3f} deg (fitted), {100 * report['rmse_reduction']:.0f} % "
+            f"less; kp x{f.kp_scale:.3f}, damping x{f.damping_scale:.3f}, friction "
+            f"x{f.friction_scale:.3f}, latency {1000 * f.latency_s:.1f} ms "
+            f"({result.evaluations} replays, {result.seconds:.0f} s); wrote {out}/"
+        )
+    return 0
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """Run ``compare``; returns the exit status."""
+    from sim2real.sim.servo import ServoDeviation, load_servo_params
+
+    deviations = {"nominal": ServoDeviation()}
+    if args.servo_params is not None:
+        deviations[args.servo_params.stem] = load_servo_params(args.servo_params)
+    replay = _setup(args.telemetry, args, n_sims=len(deviations))[3]
+    out = args.out or args.telemetry.with_name(args.telemetry.stem + "_compare.png")
+    rmse = replay.rmse(list(deviations.values()))
+    png = _try_compare_plot(replay, deviations, out, args.seconds or None)
+    report = {
+        "telemetry": str(args.telemetry),
+        "rmse_deg": {
+            k: float(v) * 57.29577951308232 for k, v in zip(deviations, rmse, strict=True)
+        },
+        "plot": None if png is None else str(png),
+    }
+    if args.json:
+        print(json.dumps(report))
+    else:
+        for label, value in report["rmse_deg"].items():
+            print(f"{label}: replay RMSE {value:.3f} deg")
+        if png is not None:
+            print(f"wrote {png}")
+    return 0
+
+
+def _try_compare_plot(
+    replay: Any, deviations: dict, png: Path, seconds: float | None = 4.0
+) -> Path | None:
+    """Plot the replay of each deviation against the telemetry (None: no matplotlib)."""
+    try:
+        from sim2real.viz.compare_plot import plot_compare
+    except ImportError:
+        print(
+            f"{png.name} skipped: matplotlib is not installed (pip install 'sim2real[viz]')",
+            file=sys.stderr,
+        )
+        return None
+    positions = replay.positions(list(deviations.values()))
+    tel = replay.telemetry
+    simulated = {label: positions[i] for i, label in enumerate(deviations)}
+    plot_compare(
+        tel.t,
+        tel.joint_names,
+        tel.positions,
+        simulated,
+        png,
+        f"{tel.path.name}: measured vs simulated joint angles",
+        seconds,
+    )
+    return png
