@@ -155,5 +155,12 @@ def _print_summary(s: dict) -> None:
         f"safety: {s['safety']}; stop: {s['stop_reason']}; torque off verified: "
         f"{s['torque_off_verified']}"
     )
+    if s.get("watchdog_expiries"):
+        when = ", ".join(f"{e['t_s']:.2f} s" for e in s["watchdog_events"])
+        print(
+            f"warning: the servos' bus watchdog expired {s['watchdog_expiries']} time(s) (at "
+            f"{when}): the host stalled longer than the rig's watchdog_ms, the servos stopped "
+            "until the loop re-armed them"
+        )
     if "distance_m" in s:
         print(f"simulated rig walked {s['distance_m']:.3f} m")

@@ -14,7 +14,11 @@ Phases of ``DeployLoop.run``:
    overrun, and cycles that cannot be made up are skipped, never bunched). Each
    cycle: read state and hardware errors -> observation -> onnxruntime ->
    SafetyFilter -> one sync write. Temperature and voltage are read every
-   ``health_period_s``;
+   ``health_period_s``. The state read also brings each servo's Bus Watchdog: if a
+   stall of the host (longer than the rig's watchdog_ms) let it expire, the servos
+   have stopped and refuse goals; the loop re-arms them, counts the expiry
+   (``watchdog_expiries``, with the time and joints in ``watchdog_events``) and goes
+   on, so that a dry-run never reports a gait its servos did not play unnoticed;
 5. **stop**: at the end, on Ctrl-C or SIGTERM, ramp to the rest pose (the home
    stance again), then torque off. On a servo fault, a failed transfer
    (a burst of timeouts) or an unplug: stop at once, torque off on every servo
@@ -60,6 +64,7 @@ class DeployReport:
     retries: int = 0
     failed_transfers: int = 0
     max_temperature_c: float = float("nan")
+    watchdog_events: list[dict[str, Any]] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -82,6 +87,8 @@ class DeployReport:
             "safety": self.safety,
             "retries": self.retries,
             "failed_transfers": self.failed_transfers,
+            "watchdog_expiries": len(self.watchdog_events),
+            "watchdog_events": self.watchdog_events,
             **self.extra,
         }
 
@@ -264,6 +271,11 @@ class DeployLoop:
             fault = self.bus.fault_from_errors(errors)
             if fault is not None:
                 raise fault
+            if state.watchdog_expired:
+                self.report.watchdog_events.append(
+                    {"t_s": began - start, "cycle": k, "joints": list(state.watchdog_expired)}
+                )
+                self.bus.rearm_watchdog(state.watchdog_expired)
             obs = np.array([observers[n](state) for n in self.policy.observation_names])
             raw = self.policy.targets(k * self.dt, obs)
             targets = safety.apply(raw)

@@ -28,9 +28,17 @@ STATE_BLOCK = (126, 10)
 #: Present Input Voltage (144, 2) and Present Temperature (146, 1)
 HEALTH_BLOCK = (144, 3)
 HARDWARE_ERROR_ADDRESS = 70
-#: what ``configure`` maps into Indirect Data 1..11: Hardware Error Status, then the
-#: state block, so that one sync read per cycle also brings every servo's errors
-INDIRECT_STATE = (HARDWARE_ERROR_ADDRESS, *range(STATE_BLOCK[0], STATE_BLOCK[0] + STATE_BLOCK[1]))
+#: Bus Watchdog (98, 1 byte): reads -1 (0xFF) once it has expired and stopped the servo
+BUS_WATCHDOG_ADDRESS = 98
+WATCHDOG_EXPIRED = 0xFF
+#: what ``configure`` maps into Indirect Data 1..12: Hardware Error Status, the state
+#: block, then Bus Watchdog, so that one sync read per cycle also brings every servo's
+#: errors and whether its watchdog stopped it
+INDIRECT_STATE = (
+    HARDWARE_ERROR_ADDRESS,
+    *range(STATE_BLOCK[0], STATE_BLOCK[0] + STATE_BLOCK[1]),
+    BUS_WATCHDOG_ADDRESS,
+)
 INDIRECT_ADDRESS_BASE, INDIRECT_DATA_BASE = 168, 224
 ALERT_BIT = 0x80
 
@@ -69,6 +77,9 @@ class BusState:
         stamp_s: the bus clock when the read completed [s].
         errors: Hardware Error Status by joint, when the read brought it (after
             ``configure`` mapped it in through the indirect addresses), else None.
+        watchdog_expired: the joints whose Bus Watchdog has expired (the host was silent
+            longer than the rig's watchdog_ms: the servo stopped and refuses goals until
+            ``rearm_watchdog``), when the read brought it, else None.
     """
 
     position: dict[str, float]
@@ -76,6 +87,7 @@ class BusState:
     load: dict[str, float]
     stamp_s: float
     errors: dict[str, int] | None = None
+    watchdog_expired: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -115,6 +127,7 @@ class ServoBus(Protocol):
     def scan(self, ids: Iterable[int] | None = None) -> list[ServoInfo]: ...
     def ping(self, joint: str) -> ServoInfo | None: ...
     def configure(self) -> None: ...
+    def rearm_watchdog(self, joints: Iterable[str]) -> None: ...
     def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None: ...
     def write_targets(self, targets: Mapping[str, float]) -> None: ...
     def read_state(self) -> BusState: ...
@@ -348,10 +361,8 @@ class RegisterBus:
         self.write_register(joint, "position_d_gain", gains.position_d)
         self.write_register(joint, "profile_velocity", gains.profile_velocity)
         self.write_register(joint, "profile_acceleration", gains.profile_acceleration)
-        # writing 0 first clears an expired watchdog, then arm it
-        self.write_register(joint, "bus_watchdog", 0)
-        self.write_register(joint, "bus_watchdog", self.rig.watchdog_ms // 20)
-        # map Hardware Error Status and the state block into Indirect Data 1..11
+        self.rearm_watchdog([joint.name])
+        # map Hardware Error Status, the state block and Bus Watchdog into Indirect Data
         block = b"".join(a.to_bytes(2, "little") for a in INDIRECT_STATE)
         error = self._retry(
             "writing the indirect addresses",
@@ -364,6 +375,13 @@ class RegisterBus:
                 f"{describe(joint, joint.servo_id)}: indirect addresses refused (status error "
                 f"0x{error:02x}: {_status_error_text(int(error))})"
             )
+
+    def rearm_watchdog(self, joints: Iterable[str]) -> None:
+        """Clear an expired Bus Watchdog (write 0) and arm it again (the rig's watchdog_ms)."""
+        for name in joints:
+            joint = self.rig.joint(name)
+            self.write_register(joint, "bus_watchdog", 0)
+            self.write_register(joint, "bus_watchdog", self.rig.watchdog_ms // 20)
 
     def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None:
         """Torque on or off, for every joint (default) in one sync write."""
@@ -433,10 +451,13 @@ class RegisterBus:
             raw = self._sync_read(INDIRECT_DATA_BASE, len(INDIRECT_STATE), "state sync read")
             errors = {j.name: raw[j.servo_id][0] for j in self.rig.joints}
             blocks = {i: data[1:] for i, data in raw.items()}
+            expired = tuple(
+                j.name for j in self.rig.joints if raw[j.servo_id][-1] == WATCHDOG_EXPIRED
+            )
         else:
             address, size = STATE_BLOCK
             blocks = self._sync_read(address, size, "state sync read")
-            errors = None
+            errors = expired = None
         position, velocity, load = {}, {}, {}
         for joint in self.rig.joints:
             data = blocks[joint.servo_id]
@@ -451,7 +472,7 @@ class RegisterBus:
             position[joint.name] = cal.ticks_to_rad(ticks)
             velocity[joint.name] = cal.velocity_to_rad_s(velocity_counts)
             load[joint.name] = cal.effort_sign(fraction)
-        return BusState(position, velocity, load, self.clock(), errors)
+        return BusState(position, velocity, load, self.clock(), errors, expired)
 
     def read_health(self) -> list[ServoHealth]:
         """Voltage, temperature and Hardware Error Status of every servo (two sync reads)."""

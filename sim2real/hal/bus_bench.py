@@ -24,9 +24,10 @@ from sim2real.rig import RigConfig
 
 #: bytes of Goal Position per servo in the sync write
 GOAL_BYTES = 4
-#: bytes of state per servo in the sync read: Hardware Error Status (through the
-#: indirect block) + Present Current 2 + Present Velocity 4 + Present Position 4
-STATE_BYTES = 11
+#: bytes of state per servo in the sync read, through the indirect block: Hardware
+#: Error Status 1 + Present Current 2 + Present Velocity 4 + Present Position 4 + Bus
+#: Watchdog 1
+STATE_BYTES = 12
 
 
 def cycle_bytes(n_servos: int, goal_bytes: int = GOAL_BYTES, state_bytes: int = STATE_BYTES) -> int:

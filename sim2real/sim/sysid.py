@@ -243,12 +243,17 @@ class SysidResult:
         }
 
 
-def _deviation(x: np.ndarray) -> ServoDeviation:
+def _deviation(x: np.ndarray, step_s: float) -> ServoDeviation:
+    """The deviation of annealed vector ``x``; latency in whole physics steps of ``step_s``.
+
+    MuJoCo's actuator delay holds each command for whole physics steps, so latencies
+    within one step replay alike: rounding them keeps the fit off those flat shelves.
+    """
     return ServoDeviation(
         kp_scale=float(math.exp(x[0])),
         damping_scale=float(math.exp(x[1])),
         friction_scale=float(math.exp(x[2])),
-        latency_s=float(x[3]) / 1000.0,
+        latency_s=round(float(x[3]) / 1000.0 / step_s) * step_s,
     )
 
 
@@ -257,6 +262,9 @@ def fit(
     iterations: int = 400,
     seed: int = 0,
     on_iteration: Callable[[int, float], None] | None = None,
+    stages: tuple[float, ...] = (1.0, 0.2),
+    moves: int = 1,
+    scale: float = 0.2,
 ) -> SysidResult:
     """Anneal the servo deviation that best replays the telemetry.
 
@@ -281,37 +289,37 @@ def fit(
         periodic=np.zeros(4, dtype=bool),
     )
     coarse_k = np.array([0.15, 0.15, 0.3, 8.0])  # ln-scale, ln-scale, ln-scale, ms
-    x, f = np.zeros(4), -math.degrees(nominal)
+    x, f = np.zeros(4), -math.log(nominal)
     log: list[tuple[int, float]] = []
     evaluations = 0
-    per_stage = max(1, iterations // 2)
-    for stage, step_k in enumerate((coarse_k, coarse_k / 5.0)):
+    per_stage = max(1, iterations // len(stages))
+    for stage, step_k in enumerate(coarse_k * size for size in stages):
         schedule = Schedule(
             t_initial=1.0,
             t_final=0.001,
             rate=0.001 ** (1.0 / per_stage),
-            moves_per_iteration=1,
-            fitness_scale=0.05 * -f,
+            moves_per_iteration=moves,
+            fitness_scale=scale,
         )
         annealer = Annealer(space, step_k, schedule, seed + stage, x, per_stage)
         offset = stage * per_stage
         while not annealer.stop():
             candidates = annealer.ask(replay.n_sims)
-            rmse = replay.rmse([_deviation(c) for c in candidates])
-            for row in annealer.tell(-np.degrees(rmse)):
-                log.append((offset + row.iteration, math.radians(-row.fitness)))
+            rmse = replay.rmse([_deviation(c, replay.dt) for c in candidates])
+            for row in annealer.tell(-np.log(rmse)):
+                log.append((offset + row.iteration, math.exp(-row.fitness)))
                 if on_iteration is not None:
-                    on_iteration(offset + row.iteration, math.radians(-row.best_fitness))
+                    on_iteration(offset + row.iteration, math.exp(-row.best_fitness))
         result = annealer.result()
         evaluations += result.evaluations
         if result.fbest >= f:
             x, f = result.xbest, result.fbest
     return SysidResult(
-        fitted=_deviation(x),
+        fitted=_deviation(x, replay.dt),
         rmse_before=nominal,
-        rmse_after=math.radians(-f),
+        rmse_after=math.exp(-f),
         evaluations=evaluations,
-        iterations=2 * per_stage,
+        iterations=len(stages) * per_stage,
         seconds=time.monotonic() - started,
         log=log,
     )

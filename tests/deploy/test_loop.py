@@ -203,3 +203,22 @@ def test_late_cycles_are_counted_and_skipped_not_bunched(rig, onnx_path: Path) -
     # 75 ms late: that cycle overruns, the next two are skipped, the third runs at once
     assert report.ok and report.overruns == 1 and report.skipped_cycles == 2
     assert report.cycles + report.skipped_cycles == 150
+
+
+def test_a_stall_past_the_watchdog_is_caught_rearmed_and_reported(rig, onnx_path: Path) -> None:
+    """150 ms of host silence (> watchdog_ms 100): the servos stop; the loop notices at once."""
+    timeline = Timeline()
+    timeline.at(1.5, lambda: timeline.clock.advance(0.15))
+    report, bus = _run(rig, OnnxPolicy(onnx_path), seconds=3.0, timeline=timeline)
+    summary = report.summary()
+    assert report.ok and summary["watchdog_expiries"] == 1
+    (event,) = summary["watchdog_events"]
+    assert set(event["joints"]) == set(rig.joint_names) and 1.5 < event["t_s"] < 1.8
+    # re-armed: the goals of the rest of the run were taken (the rig came back to rest)
+    assert all(s.regs["bus_watchdog"] == rig.watchdog_ms // 20 for s in bus.servos.values())
+    assert max(abs(v) for v in bus.read_state().position.values()) < 0.05
+
+
+def test_no_watchdog_expiry_without_a_stall(rig, onnx_path: Path) -> None:
+    report, _ = _run(rig, OnnxPolicy(onnx_path), seconds=1.0)
+    assert report.summary()["watchdog_expiries"] == 0

@@ -150,11 +150,12 @@ def test_after_configure_one_sync_read_brings_state_and_errors(wire, rig) -> Non
     (packet,) = port.sent
     assert packet.inst == p.SYNC_READ
     assert int.from_bytes(packet.params[0:2], "little") == 224  # Indirect Data 1
-    assert int.from_bytes(packet.params[2:4], "little") == 11  # error byte + state block
+    assert int.from_bytes(packet.params[2:4], "little") == 12  # error, state block, watchdog
     assert state.errors["L3_pitch"] == 0x04 and state.errors["L1_yaw"] == 0
     assert state.position["L3_pitch"] == pytest.approx(math.pi / 2)
     fault = bus.fault_from_errors(state.errors)
     assert fault is not None and fault.servo_id == 6
+    assert state.watchdog_expired == ()
 
 
 def test_a_retry_waits_for_late_replies_to_drain(wire) -> None:

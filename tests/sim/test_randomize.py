@@ -1,0 +1,98 @@
+"""Domain randomization: per-simulation copies of the model, drawn once per run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim2real.cli import main
+from sim2real.config import load_task
+from sim2real.errors import ConfigError
+from sim2real.policy.policy_file import load_policy
+from sim2real.sim.character import load_character, make_runner, policy_params
+from sim2real.sim.randomize import draw_variants, randomized_fields
+
+
+@pytest.fixture(scope="module")
+def gait(spider) -> np.ndarray:
+    from sim2real.characters import character_dir
+
+    return policy_params(spider, load_policy(character_dir("spider") / "policy.json"), "policy")
+
+
+def test_each_simulation_runs_its_own_copy(spider, gait) -> None:
+    """Copy k through Batch.expand == the model with copy k's values written by hand."""
+    variants = draw_variants(spider.config.randomize, 5, spider.config.control_dt)
+    runner = make_runner(spider, variants.copies, 2)
+    runner.randomize(variants)
+    batched = runner.run(np.repeat(gait[None], variants.copies, axis=0), 2.0).score.distance
+    for k in range(variants.copies):
+        alone = load_character("spider")
+        model = alone.scene.model
+        for name, values in randomized_fields(model, variants, np.array([k])).items():
+            getattr(model, name)[:] = values[0]
+        mujoco.mj_setConst(model, mujoco.MjData(model))
+        one = make_runner(alone, 1, 1).run(gait[None], 2.0).score.distance[0]
+        assert batched[k] == one
+    nominal = make_runner(load_character("spider"), 1, 1).run(gait[None], 2.0).score.distance[0]
+    assert batched[0] == nominal  # copy 0 is the nominal model
+    assert len(set(batched.tolist())) == variants.copies  # the copies differ
+
+
+def test_the_copies_come_from_the_seed_within_their_ranges(spider) -> None:
+    config = spider.config.randomize
+    a = draw_variants(config, 3, 0.02)
+    b = draw_variants(config, 3, 0.02)
+    c = draw_variants(config, 4, 0.02)
+    assert a.summary() == b.summary() and a.summary() != c.summary()
+    assert a.kp[0] == a.mass[0] == a.friction[0] == a.joint_friction[0] == 1.0
+    assert a.latency_s[0] == 0.0
+    low, high = config.kp_scale
+    assert np.all((a.kp[1:] >= low) & (a.kp[1:] <= high))
+    steps = a.latency_s / 0.02
+    assert np.allclose(steps, np.round(steps)) and steps.max() <= config.latency_steps[1]
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ("kp_scale = [0.0, 1.0]", "scales must be > 0"),
+        ("latency_steps = [0, 9]", "actuator history"),
+        ("latency_steps = [0.5, 1]", "whole control steps"),
+        ("copies = 0", "copies"),
+        ("kp = [0.5, 1.0]", "unknown key"),
+    ],
+)
+def test_bad_randomize_tables_name_the_key(spider_copy: Path, table, message) -> None:
+    task = spider_copy / "task.toml"
+    text = task.read_text()
+    head, _, _ = text.partition("[randomize]")
+    task.write_text(head + "[randomize]\n" + table + "\n")
+    with pytest.raises(ConfigError, match=message):
+        load_task(spider_copy)
+
+
+def test_randomize_needs_a_randomize_table(tmp_path: Path, capsys) -> None:
+    code = main(
+        ["anneal", "cyclist", "--randomize", "--iterations", "2", "--out", str(tmp_path / "r")]
+    )
+    assert code == 2
+    assert "[randomize]" in capsys.readouterr().err
+
+
+def test_a_randomized_run_records_its_copies(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = ["anneal", "spider", "--iterations", "6", "--episode-seconds", "1", "--quiet"]
+    assert main([*args, "--randomize", "--out", str(out)]) == 0
+    plain = tmp_path / "plain"
+    assert main([*args, "--out", str(plain)]) == 0
+    provenance = json.loads((out / "policy.json").read_text())["provenance"]
+    assert provenance["randomize"]["copies"] == 4
+    assert len(provenance["randomize"]["variants"]["kp"]) == 4
+    assert "randomize" not in json.loads((plain / "policy.json").read_text())["provenance"]
+    randomized = (out / "anneal.csv").read_text().splitlines()[1]
+    assert randomized != (plain / "anneal.csv").read_text().splitlines()[1]

@@ -1,0 +1,94 @@
+"""sysid: the replay reproduces a log made with known servo parameters, and the fit finds them."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import pytest
+
+from sim2real.cli import main
+from sim2real.errors import ConfigError
+from sim2real.sim.character import load_character
+from sim2real.sim.servo import ServoDeviation, load_servo_params
+from sim2real.sim.sysid import FIT_KEYS, Replay, fit, load_telemetry
+from tests.sim.conftest import HIDDEN, SETTLE_S
+
+
+def test_the_replay_reproduces_the_servos_that_made_the_log(hidden_log: Path) -> None:
+    telemetry = load_telemetry(hidden_log)
+    replay = Replay(load_character("spider"), telemetry, 2, settle_s=SETTLE_S)
+    nominal, truth = replay.rmse([ServoDeviation(), HIDDEN])
+    assert truth < 1e-9  # the same physics, the same ticks
+    assert math.degrees(nominal) > 1.0
+
+
+def test_the_fit_recovers_the_hidden_parameters(hidden_log: Path) -> None:
+    """kp and latency come back within 15 % from 3 s of gait, and the RMSE falls by > 90 %.
+
+    Damping and friction trade off along a shallow valley in 3 s of data; the 20 s
+    dry-run on the virtual chain that README.md reports pins them within 15 %.
+    """
+    telemetry = load_telemetry(hidden_log)
+    replay = Replay(load_character("spider"), telemetry, 8, settle_s=SETTLE_S)
+    result = fit(replay, iterations=200, seed=0)
+    got = result.fitted
+    assert got.kp_scale == pytest.approx(0.7, rel=0.15)
+    assert got.latency_s == pytest.approx(0.02, rel=0.15)
+    assert result.rmse_after < 0.1 * result.rmse_before
+    assert replay.rmse([got])[0] == pytest.approx(result.rmse_after)  # what it reports
+
+
+def test_a_log_without_the_timing_columns_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "old.csv"
+    path.write_text("t_s,cycle,target_L1_yaw,position_L1_yaw\n0,0,0,0\n0.02,1,0,0\n0.04,2,0,0\n")
+    with pytest.raises(ConfigError, match="read_ms"):
+        load_telemetry(path)
+
+
+def test_a_log_of_another_character_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "other.csv"
+    rows = ["t_s,read_ms,sent_ms,target_knee,position_knee"] + [
+        f"{k * 0.02},0.5,1,0,0" for k in range(3)
+    ]
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(ConfigError, match="knee"):
+        Replay(load_character("spider"), load_telemetry(path), 1)
+
+
+def test_sysid_writes_the_fit_and_reports_the_rmse(
+    hidden_log: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "fit"
+    args = ["sysid", "--log", str(hidden_log), "--iterations", "16", "--out", str(out)]
+    assert main([*args, "--json", "--quiet"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rmse_after_rad"] < report["rmse_before_rad"]
+    assert report["cycles"] == 150 and set(report["fitted"]) >= set(FIT_KEYS)
+    fitted = load_servo_params(out / "servo_fit.toml")
+    assert fitted.kp_scale == pytest.approx(report["fitted"]["kp_scale"])
+    xml = (out / "servo_fit.xml").read_text()
+    assert '<default class="servo">' in xml and "frictionloss=" in xml and "delay=" in xml
+    spec = mujoco.MjSpec.from_string(xml)  # a valid MJCF file
+    assert spec is not None
+    assert (out / "compare.png").stat().st_size > 10_000
+    rows = (out / "sysid.csv").read_text().splitlines()
+    assert rows[0] == "iteration,rmse_rad" and len(rows) > 16
+
+
+def test_compare_plots_each_joint(hidden_log: Path, tmp_path: Path, capsys) -> None:
+    params = tmp_path / "hidden.toml"
+    params.write_text(HIDDEN.to_toml())
+    png = tmp_path / "compare.png"
+    args = ["compare", str(hidden_log), "--servo-params", str(params), "--out", str(png)]
+    assert main([*args, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rmse_deg"]["hidden"] < 1e-6 < report["rmse_deg"]["nominal"]
+    assert png.stat().st_size > 10_000
+
+
+def test_sysid_errors_exit_2(tmp_path: Path, capsys) -> None:
+    assert main(["sysid", "--log", str(tmp_path / "none.csv")]) == 2
+    assert "no such file" in capsys.readouterr().err
