@@ -79,3 +79,14 @@ def test_after_kill_9_the_watchdog_stops_the_servos(rig, onnx_path: Path, tmp_pa
     header, body = rows[0], rows[1:]
     assert len(body) >= 30
     assert all(len(r) == len(header) for r in body[:-1])  # at most the last row is cut
+
+
+def test_deploy_servo_params_need_the_emulator_physics(onnx_path: Path, tmp_path, capsys) -> None:
+    params = tmp_path / "hidden.toml"
+    params.write_text("[servo]\nkp_scale = 0.7\n")
+    args = ["deploy", "--policy", str(onnx_path), "--mock", "--servo-params", str(params)]
+    assert main(args) == 2
+    assert "--emulator --physics" in capsys.readouterr().err
+    args = ["deploy", "--policy", str(onnx_path), "--emulator", "--physics"]
+    assert main([*args, "--servo-params", str(tmp_path / "none.toml")]) == 2
+    assert "no such file" in capsys.readouterr().err
