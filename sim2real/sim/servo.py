@@ -39,6 +39,7 @@ import tomllib
 
 from sim2real.config import HISTORY_S
 from sim2real.errors import ConfigError
+from sim2real.rig import RigConfig
 from sim2real.servos.gains import kp_from_register, kv_from_register
 from sim2real.servos.models import ServoModel
 
@@ -90,7 +91,7 @@ def servo_actuator(
     )
 
 
-def rig_actuator(rig) -> ServoActuator:
+def rig_actuator(rig: RigConfig) -> ServoActuator:
     """The actuator of ``rig``'s servos: its servo model, gain registers and supply voltage."""
     models = {joint.model.name: joint.model for joint in rig.joints}
     if len(models) != 1:

@@ -269,12 +269,17 @@ def fit(
     """Anneal the servo deviation that best replays the telemetry.
 
     The annealed vector is (ln kp_scale, ln damping_scale, ln friction_scale,
-    latency [ms]) within scales 0.25..4 and latency 0..HISTORY_S. Two stages of
-    ``iterations / 2`` each: a coarse one from the nominal model, then a fine one
-    (steps a fifth as large) from the coarse one's best. In each, one parameter moves
-    per iteration, T falls from 1 to 0.001, the fitness is the negative RMSE in
-    degrees and a candidate worse by 5 % of the stage's starting RMSE is kept with
-    probability 1/e at T = 1.
+    latency [ms]) within scales 0.25..4 and latency 0..HISTORY_S, from the nominal
+    model. The fitness is -ln(RMSE), so that the acceptance rule weighs relative
+    changes: a candidate ``scale`` (20 %) worse is kept with probability 1/e at T = 1.
+
+    Args:
+        iterations: split evenly over the stages.
+        stages: the step constants of each stage as multiples of the coarse ones
+            (0.15 in ln-scale for kp and damping, 0.3 for friction, 8 ms); each stage
+            anneals T from 1 to 0.001 and starts from the previous one's best.
+        moves: parameters moved per iteration.
+        on_iteration: called with (iteration, best RMSE [rad]) as the fit goes.
     """
     started = time.monotonic()
     nominal = float(replay.rmse([ServoDeviation()])[0])
