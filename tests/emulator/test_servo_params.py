@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -22,11 +23,16 @@ def test_the_physics_takes_the_servo_model_and_its_deviation(rig) -> None:
         bus.configure()
         bus.set_torque(True)
         bus.write_targets({name: 0.0 for name in rig.joint_names})
-        bus.read_state()
         physics = emu.physics
         model = physics.model
         nominal = rig_actuator(rig)
         _, act, _, dof, _ = physics.joints[0]
+        # the emulator answers first and steps the physics after, so the gains of a
+        # servo whose torque just went on reach the actuator at a later step
+        deadline = time.monotonic() + 5.0
+        while model.actuator_gainprm[act, 0] == 0.0 and time.monotonic() < deadline:
+            bus.read_state()
+            time.sleep(0.01)
         assert model.actuator_delay[act] == pytest.approx(0.02)
         assert model.dof_frictionloss[dof] == pytest.approx(2 * nominal.frictionloss)
         assert model.dof_damping[dof] == pytest.approx(nominal.damping)
