@@ -216,11 +216,15 @@ class UrdfConfig:
 class RandomizeConfig:
     """``[randomize]``: the randomized copies ``anneal --randomize`` evaluates each candidate on.
 
-    Each range is uniform; copy 0 is the nominal model and the others are drawn once
-    per run from its seed (sim/randomize.py).
+    Copy 0 is the nominal model; the others are drawn once per run from its seed,
+    stratified over each range so that a few copies still span it (sim/randomize.py).
 
     Attributes:
-        copies: randomized copies of the model per candidate (its fitness is their mean).
+        copies: copies of the model each candidate is evaluated on.
+        score: how a candidate's copies make its fitness: ``"mean"`` (their mean),
+            ``"worst"`` (the copy it does worst on: a gait that must hold on every copy)
+            or ``"mean-spread"`` (the mean less the spread, best minus worst copy: a gait
+            that walks alike whatever the servos).
         mass_scale: every body's mass and inertia are scaled by a draw from this range.
         friction_scale: every geom's sliding friction (contact with the ground).
         kp_scale: every servo's position gain (actuator kp).
@@ -231,6 +235,7 @@ class RandomizeConfig:
     """
 
     copies: int = 4
+    score: str = "mean"
     mass_scale: tuple[float, float] = (0.85, 1.15)
     friction_scale: tuple[float, float] = (0.7, 1.3)
     kp_scale: tuple[float, float] = (0.6, 1.1)
@@ -281,6 +286,9 @@ class TaskConfig:
         """Physics steps per control step."""
         return round(self.control_dt / self.sim_dt)
 
+
+#: how ``[randomize] score`` turns a candidate's copies into its fitness
+RANDOMIZE_SCORES = ("mean", "worst", "mean-spread")
 
 #: actuator history sim2real keeps for command latency [s] (sim/servo.py)
 HISTORY_S = 0.1
@@ -494,8 +502,14 @@ def _randomize_config(table: TomlTable, control_dt: float) -> RandomizeConfig | 
             f"{table.where('latency_steps')}: {int(latency[1])} steps of {control_dt} s exceed "
             f"the {HISTORY_S} s of actuator history sim2real keeps"
         )
+    score = table.string("score", default.score)
+    if score not in RANDOMIZE_SCORES:
+        raise ConfigError(
+            f"{table.where('score')}: expected one of {', '.join(RANDOMIZE_SCORES)}, got {score!r}"
+        )
     config = RandomizeConfig(
         copies=table.integer("copies", default.copies, low=1),
+        score=score,
         mass_scale=scale("mass_scale"),
         friction_scale=scale("friction_scale"),
         kp_scale=scale("kp_scale"),

@@ -38,3 +38,25 @@ def test_shipped_policy_walks_on_flat_and_rough_ground() -> None:
     assert flat["distance_mean_m"] >= 1.5 and flat["falls"] == 0
     rough = evaluate_policy(SHIPPED, "rough", trials=3, seed=2000).summary()
     assert rough["distance_min_m"] >= 0.5 and rough["falls"] == 0
+
+
+RANDOMIZED = character_dir("spider") / "policy_randomized.json"
+# the hidden servos of issue 9's acceptance: kp x0.7, friction x2, one control step late
+HIDDEN_SERVOS = "[servo]\nkp_scale = 0.7\nfriction_scale = 2.0\nlatency_s = 0.02\n"
+
+
+def test_randomized_policy_records_its_command_and_copies(spider) -> None:
+    provenance = load_policy(RANDOMIZED).provenance
+    argv = shlex.split(provenance["command"])
+    assert argv[:3] == ["sim2real", "anneal", "spider"] and "--randomize" in argv
+    assert provenance["randomize"]["copies"] == spider.config.randomize.copies
+    assert provenance["iterations_done"] == provenance["iterations"]
+
+
+def test_randomized_policy_keeps_its_gait_on_servos_the_model_does_not_know(tmp_path) -> None:
+    hidden = tmp_path / "hidden.toml"
+    hidden.write_text(HIDDEN_SERVOS)
+    nominal = evaluate_policy(RANDOMIZED, trials=2, seed=1000).summary()
+    deviated = evaluate_policy(RANDOMIZED, trials=2, seed=1000, servo_params=hidden).summary()
+    assert nominal["falls"] == deviated["falls"] == 0
+    assert deviated["distance_mean_m"] >= 0.8 * nominal["distance_mean_m"]

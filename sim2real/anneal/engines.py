@@ -41,7 +41,8 @@ class LocalEngine:
 
     Args:
         randomize: evaluate each candidate on the task's ``[randomize]`` copies too
-            (sim/randomize.py): its fitness is the mean over starts x copies.
+            (sim/randomize.py): its fitness is, over the copies, the mean, the worst or
+            the mean less the spread (``[randomize] score``) of its mean over the starts.
     """
 
     def __init__(
@@ -58,6 +59,8 @@ class LocalEngine:
         self.n_starts = 1 if self.starts is None else len(self.starts.yaw)
         self.variants = run_variants(character, seed) if randomize else None
         self.n_copies = 1 if self.variants is None else self.variants.copies
+        config = character.config.randomize
+        self.randomize_score = "mean" if config is None or not randomize else config.score
         per_candidate = self.n_starts * self.n_copies
         self.runner = make_runner(character, n_candidates * per_candidate, threads)
         if self.variants is not None:
@@ -70,7 +73,16 @@ class LocalEngine:
         if self.starts is not None:  # episode j of a candidate: start j // copies
             start = self.starts.take(np.arange(len(params)) // self.n_copies % self.n_starts)
         score = self.runner.run(params, self.seconds, start=start).score
-        return score.fitness.reshape(-1, per).mean(axis=1), int(score.diverged.sum())
+        fitness = score.fitness.reshape(-1, per)
+        diverged = int(score.diverged.sum())
+        if self.randomize_score == "mean":
+            return fitness.mean(axis=1), diverged
+        # episode j of a candidate: copy j % copies, start j // copies
+        per_copy = fitness.reshape(-1, self.n_starts, self.n_copies).mean(axis=1)
+        worst = per_copy.min(axis=1)
+        if self.randomize_score == "worst":
+            return worst, diverged
+        return per_copy.mean(axis=1) - (per_copy.max(axis=1) - worst), diverged
 
     def close(self) -> None:
         pass

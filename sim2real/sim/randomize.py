@@ -1,11 +1,16 @@
 """Domain randomization: randomized copies of a character's model, one per simulation.
 
 ``anneal --randomize`` evaluates every candidate on the ``[randomize] copies`` of
-the task.toml and scores their mean. Copy 0 is the nominal model; the others scale
-the bodies' masses (and inertias), the ground friction, the servos' kp and joint
-friction by draws from their ranges, and delay the commands by 0, 1, ... control
-steps. The copies are drawn once per run from ``default_rng([seed, 11])``, so every
-candidate meets the same copies and annealing compares like with like.
+the task.toml and scores their mean (``score = "worst"``: the copy it does worst
+on; ``"mean-spread"``: the mean less the best-minus-worst spread). Copy 0 is the
+nominal model; the others scale the bodies' masses (and inertias), the ground
+friction, the servos' kp and joint friction by draws from their ranges, and delay
+the commands by 0, 1, ... control steps. The copies are drawn once per run from
+``default_rng([seed, 11])``, so every candidate meets the same copies and
+annealing compares like with like. The draws are stratified (a Latin hypercube):
+with m randomized copies each range is cut into m equal parts and every part holds
+one copy, so three or four copies still reach both ends of every range instead of,
+by chance, bunching near the nominal value.
 
 The copies reach the simulations as mujoco.batch per-simulation fields
 (``Batch.expand``). On a terrain other than flat with ``terrain_seeds`` on, copy k
@@ -53,16 +58,28 @@ class Variants:
 def draw_variants(
     config: RandomizeConfig, seed: int, control_dt: float, terrain_seed: int = 0
 ) -> Variants:
-    """The run's copies: copy 0 nominal, the others drawn from ``default_rng([seed, 11])``."""
+    """The run's copies: copy 0 nominal, the others stratified draws from
+    ``default_rng([seed, 11])``."""
     n = config.copies
     rng = np.random.default_rng([seed, 11])
-    mass = rng.uniform(*config.mass_scale, n)
-    friction = rng.uniform(*config.friction_scale, n)
-    kp = rng.uniform(*config.kp_scale, n)
-    joint_friction = rng.uniform(*config.joint_friction_scale, n)
+
+    def stratified() -> np.ndarray:
+        """n values in [0, 1): 0 for copy 0, then one in each of n - 1 equal parts."""
+        m = n - 1
+        return np.concatenate([[0.0], (rng.permutation(m) + rng.uniform(size=m)) / max(m, 1)])
+
+    def scaled(bounds: tuple[float, float]) -> np.ndarray:
+        values = bounds[0] + (bounds[1] - bounds[0]) * stratified()
+        values[0] = 1.0
+        return values
+
+    mass = scaled(config.mass_scale)
+    friction = scaled(config.friction_scale)
+    kp = scaled(config.kp_scale)
+    joint_friction = scaled(config.joint_friction_scale)
     low, high = config.latency_steps
-    latency = rng.integers(low, high + 1, n) * control_dt
-    mass[0] = friction[0] = kp[0] = joint_friction[0] = 1.0
+    steps = np.minimum(low + np.floor(stratified() * (high - low + 1)), high)
+    latency = steps * control_dt
     latency[0] = 0.0
     seeds = terrain_seed + (np.arange(n) if config.terrain_seeds else np.zeros(n, dtype=int))
     return Variants(mass, friction, kp, joint_friction, latency, seeds)

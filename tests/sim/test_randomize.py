@@ -57,6 +57,41 @@ def test_the_copies_come_from_the_seed_within_their_ranges(spider) -> None:
     assert np.allclose(steps, np.round(steps)) and steps.max() <= config.latency_steps[1]
 
 
+def test_a_few_copies_still_span_every_range(spider) -> None:
+    """Stratified draws: with m randomized copies, each m-th of a range holds one copy."""
+    config = spider.config.randomize
+    for seed in range(5):
+        variants = draw_variants(config, seed, 0.02)
+        m = variants.copies - 1
+        for values, (low, high) in [
+            (variants.kp, config.kp_scale),
+            (variants.mass, config.mass_scale),
+            (variants.joint_friction, config.joint_friction_scale),
+        ]:
+            parts = np.floor((values[1:] - low) / (high - low) * m)
+            assert sorted(parts.tolist()) == list(range(m))
+        steps = np.round(variants.latency_s[1:] / 0.02)
+        assert sorted(steps.tolist()) == [0.0, 1.0, 2.0]  # 3 copies, 3 latencies
+
+
+def test_worst_and_spread_scores_of_the_copies(spider, gait) -> None:
+    from dataclasses import replace
+
+    from sim2real.anneal.engines import LocalEngine
+
+    def engine(score: str) -> LocalEngine:
+        randomize = replace(spider.config.randomize, score=score)
+        character = replace(spider, config=replace(spider.config, randomize=randomize))
+        return LocalEngine(character, 1, 2.0, seed=3, threads=1, randomize=True)
+
+    mean, worst, spread = engine("mean"), engine("worst"), engine("mean-spread")
+    per_copy = mean.runner.run(np.repeat(gait[None], 4, axis=0), 2.0).score.fitness
+    assert mean.evaluate(gait[None])[0][0] == pytest.approx(per_copy.mean())
+    assert worst.evaluate(gait[None])[0][0] == per_copy.min() < per_copy.mean()
+    expected = per_copy.mean() - (per_copy.max() - per_copy.min())
+    assert spread.evaluate(gait[None])[0][0] == pytest.approx(expected)
+
+
 @pytest.mark.parametrize(
     ("table", "message"),
     [
@@ -64,6 +99,7 @@ def test_the_copies_come_from_the_seed_within_their_ranges(spider) -> None:
         ("latency_steps = [0, 9]", "actuator history"),
         ("latency_steps = [0.5, 1]", "whole control steps"),
         ("copies = 0", "copies"),
+        ('score = "median"', "mean, worst, mean-spread"),
         ("kp = [0.5, 1.0]", "unknown key"),
     ],
 )
