@@ -50,6 +50,7 @@ def test_randomized_policy_records_its_command_and_copies(spider) -> None:
     argv = shlex.split(provenance["command"])
     assert argv[:3] == ["sim2real", "anneal", "spider"] and "--randomize" in argv
     assert provenance["randomize"]["copies"] == spider.config.randomize.copies
+    assert provenance["randomize"]["score"] == spider.config.randomize.score
     assert provenance["iterations_done"] == provenance["iterations"]
 
 

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from sim2real.characters import character_dir
 from sim2real.cli import main
 from sim2real.config import load_task
 from sim2real.errors import ConfigError
@@ -19,8 +20,6 @@ from sim2real.sim.randomize import draw_variants, randomized_fields
 
 @pytest.fixture(scope="module")
 def gait(spider) -> np.ndarray:
-    from sim2real.characters import character_dir
-
     return policy_params(spider, load_policy(character_dir("spider") / "policy.json"), "policy")
 
 
@@ -70,8 +69,9 @@ def test_a_few_copies_still_span_every_range(spider) -> None:
         ]:
             parts = np.floor((values[1:] - low) / (high - low) * m)
             assert sorted(parts.tolist()) == list(range(m))
-        steps = np.round(variants.latency_s[1:] / 0.02)
-        assert sorted(steps.tolist()) == [0.0, 1.0, 2.0]  # 3 copies, 3 latencies
+        steps = np.round(variants.latency_s[1:] / 0.02).astype(int)
+        counts = np.bincount(steps, minlength=3)  # 0, 1 and 2 steps, as evenly as m allows
+        assert len(counts) == 3 and counts.max() - counts.min() <= 1
 
 
 def test_worst_and_spread_scores_of_the_copies(spider, gait) -> None:
@@ -85,7 +85,8 @@ def test_worst_and_spread_scores_of_the_copies(spider, gait) -> None:
         return LocalEngine(character, 1, 2.0, seed=3, threads=1, randomize=True)
 
     mean, worst, spread = engine("mean"), engine("worst"), engine("mean-spread")
-    per_copy = mean.runner.run(np.repeat(gait[None], 4, axis=0), 2.0).score.fitness
+    copies = spider.config.randomize.copies
+    per_copy = mean.runner.run(np.repeat(gait[None], copies, axis=0), 2.0).score.fitness
     assert mean.evaluate(gait[None])[0][0] == pytest.approx(per_copy.mean())
     assert worst.evaluate(gait[None])[0][0] == per_copy.min() < per_copy.mean()
     expected = per_copy.mean() - (per_copy.max() - per_copy.min())
@@ -127,8 +128,9 @@ def test_a_randomized_run_records_its_copies(tmp_path: Path) -> None:
     plain = tmp_path / "plain"
     assert main([*args, "--out", str(plain)]) == 0
     provenance = json.loads((out / "policy.json").read_text())["provenance"]
-    assert provenance["randomize"]["copies"] == 4
-    assert len(provenance["randomize"]["variants"]["kp"]) == 4
+    copies = load_task(character_dir("spider")).randomize.copies
+    assert provenance["randomize"]["copies"] == copies
+    assert len(provenance["randomize"]["variants"]["kp"]) == copies
     assert "randomize" not in json.loads((plain / "policy.json").read_text())["provenance"]
     randomized = (out / "anneal.csv").read_text().splitlines()[1]
     assert randomized != (plain / "anneal.csv").read_text().splitlines()[1]
