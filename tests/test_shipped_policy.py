@@ -8,6 +8,7 @@ from sim2real.anneal import Schedule
 from sim2real.characters import character_dir
 from sim2real.policy.policy_file import load_policy
 from sim2real.sim.evaluate import evaluate_policy
+from tests.sim.conftest import HIDDEN
 
 SHIPPED = character_dir("spider") / "policy.json"
 
@@ -41,8 +42,6 @@ def test_shipped_policy_walks_on_flat_and_rough_ground() -> None:
 
 
 RANDOMIZED = character_dir("spider") / "policy_randomized.json"
-# the hidden servos of issue 9's acceptance: kp x0.7, friction x2, one control step late
-HIDDEN_SERVOS = "[servo]\nkp_scale = 0.7\nfriction_scale = 2.0\nlatency_s = 0.02\n"
 
 
 def test_randomized_policy_records_its_command_and_copies(spider) -> None:
@@ -56,7 +55,7 @@ def test_randomized_policy_records_its_command_and_copies(spider) -> None:
 
 def test_randomized_policy_keeps_its_gait_on_servos_the_model_does_not_know(tmp_path) -> None:
     hidden = tmp_path / "hidden.toml"
-    hidden.write_text(HIDDEN_SERVOS)
+    hidden.write_text(HIDDEN.to_toml())  # kp x0.7, friction x2, one control step late
     nominal = evaluate_policy(RANDOMIZED, trials=2, seed=1000).summary()
     deviated = evaluate_policy(RANDOMIZED, trials=2, seed=1000, servo_params=hidden).summary()
     assert nominal["falls"] == deviated["falls"] == 0

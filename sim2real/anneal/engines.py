@@ -59,8 +59,7 @@ class LocalEngine:
         self.n_starts = 1 if self.starts is None else len(self.starts.yaw)
         self.variants = run_variants(character, seed) if randomize else None
         self.n_copies = 1 if self.variants is None else self.variants.copies
-        config = character.config.randomize
-        self.randomize_score = "mean" if config is None or not randomize else config.score
+        self.randomize_score = "mean" if self.variants is None else character.config.randomize.score
         per_candidate = self.n_starts * self.n_copies
         self.runner = make_runner(character, n_candidates * per_candidate, threads)
         if self.variants is not None:

@@ -63,15 +63,14 @@ def draw_variants(
     n = config.copies
     rng = np.random.default_rng([seed, 11])
 
+    m = n - 1  # randomized copies; copy 0 is nominal
+
     def stratified() -> np.ndarray:
-        """n values in [0, 1): 0 for copy 0, then one in each of n - 1 equal parts."""
-        m = n - 1
-        return np.concatenate([[0.0], (rng.permutation(m) + rng.uniform(size=m)) / max(m, 1)])
+        """m values in [0, 1), one in each of m equal parts, in random order."""
+        return (rng.permutation(m) + rng.uniform(size=m)) / max(m, 1)
 
     def scaled(bounds: tuple[float, float]) -> np.ndarray:
-        values = bounds[0] + (bounds[1] - bounds[0]) * stratified()
-        values[0] = 1.0
-        return values
+        return np.concatenate([[1.0], bounds[0] + (bounds[1] - bounds[0]) * stratified()])
 
     mass = scaled(config.mass_scale)
     friction = scaled(config.friction_scale)
@@ -79,8 +78,7 @@ def draw_variants(
     joint_friction = scaled(config.joint_friction_scale)
     low, high = config.latency_steps
     steps = np.minimum(low + np.floor(stratified() * (high - low + 1)), high)
-    latency = steps * control_dt
-    latency[0] = 0.0
+    latency = np.concatenate([[0.0], steps]) * control_dt
     seeds = terrain_seed + (np.arange(n) if config.terrain_seeds else np.zeros(n, dtype=int))
     return Variants(mass, friction, kp, joint_friction, latency, seeds)
 

@@ -11,9 +11,8 @@ import pytest
 from sim2real.cli import main
 from sim2real.emulator.server import Emulator
 from sim2real.hal.dynamixel import DynamixelBus
-from sim2real.sim.servo import ServoDeviation, rig_actuator
-
-HIDDEN = ServoDeviation(kp_scale=0.7, friction_scale=2.0, latency_s=0.02)
+from sim2real.sim.servo import rig_actuator
+from tests.sim.conftest import HIDDEN
 
 
 def test_the_physics_takes_the_servo_model_and_its_deviation(rig) -> None:
