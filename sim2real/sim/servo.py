@@ -29,13 +29,13 @@ virtual chain (``hw emulate --servo-params``) and ``evaluate --servo-params`` pl
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import mujoco
 import numpy as np
-import tomllib
 
 from sim2real.config import HISTORY_S
 from sim2real.errors import ConfigError
