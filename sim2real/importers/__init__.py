@@ -3,7 +3,7 @@
 ``import_x3d(x3d_file, out)`` reads the X3D file (:mod:`.x3d`), turns its parts and
 joint markers into a body tree (:mod:`.markers`, which documents the marker fields),
 writes the MJCF (:mod:`.mjcf`) and a task skeleton (:mod:`.character_files`). The CLI
-is ``sim2real import-x3d`` (``sim2real/cli_import.py``). URDF models need no import:
+is ``sim2real import-x3d`` (``sim2real/cli/importers.py``). URDF models need no import:
 a task.toml may name one directly (``sim2real.sim.urdf``).
 """
 

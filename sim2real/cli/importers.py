@@ -1,6 +1,6 @@
 """``sim2real import-x3d``: a Blender-exported X3D file -> a character folder.
 
-Registered by ``sim2real.cli``; errors are ConfigErrors, so the CLI exits 2 with a
+Registered by ``sim2real.cli.main``; errors are ConfigErrors, so the CLI exits 2 with a
 message that names the file and the marker or part.
 """
 
@@ -9,18 +9,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from exc
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
+from sim2real.cli.options import SubParsers, positive_float
 
 
-def add_import_parser(sub: argparse._SubParsersAction) -> None:
+def register(sub: SubParsers) -> None:
     """Add ``import-x3d`` to the CLI's subcommands."""
     parser = sub.add_parser(
         "import-x3d",
@@ -39,7 +31,7 @@ def add_import_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--name", default=None, help="character name (default: the folder's name)")
     parser.add_argument(
         "--density",
-        type=_positive_float,
+        type=positive_float,
         default=1000.0,
         help="kg/m^3 of parts that give neither density nor mass (default 1000)",
     )

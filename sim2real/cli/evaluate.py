@@ -1,0 +1,112 @@
+"""``sim2real evaluate`` and ``sim2real characters``: a policy in simulation; what ships."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from sim2real.cli.options import (
+    TERRAIN_HELP,
+    SubParsers,
+    add_json,
+    add_servo_params,
+    add_threads,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
+
+
+def register(sub: SubParsers) -> None:
+    """Add ``evaluate`` to the CLI's subcommands."""
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="run a policy file and report the distance travelled and falls",
+        description="Run a policy for --trials held-out episodes and report distances [m], "
+        "falls and the time each trial lasted. Each trial starts from the home keyframe "
+        "with small joint noise and, where the character's task.toml says so ([evaluate] "
+        "heading_deg, lean_deg, speed), a random heading, lean and start speed; on a "
+        "terrain other than flat each trial gets its own ground. --passive runs the same "
+        "character with every joint held at its home angle: the baseline.",
+    )
+    evaluate.add_argument(
+        "policy",
+        help="a policy.json (with --passive, a character name such as cyclist also works)",
+    )
+    evaluate.add_argument(
+        "--passive",
+        action="store_true",
+        help="hold every joint at its home angle instead of running the policy's controller",
+    )
+    evaluate.add_argument("--terrain", default="flat", help=TERRAIN_HELP)
+    evaluate.add_argument("--trials", type=positive_int, default=5, help="episodes (default 5)")
+    evaluate.add_argument(
+        "--seed",
+        type=non_negative_int,
+        default=1000,
+        help="seed of the trials' noise and terrains (default 1000: "
+        "not a terrain seed used in training)",
+    )
+    evaluate.add_argument(
+        "--seconds",
+        type=positive_float,
+        default=None,
+        help="episode length [s] (default: the task's, e.g. 10 s for the spider)",
+    )
+    add_threads(evaluate)
+    add_servo_params(
+        evaluate,
+        "a servo-parameter file (TOML [servo]: kp_scale, kv_scale, damping_scale, "
+        "friction_scale, latency_s), e.g. the rig's fit from `sim2real sysid`: every trial's "
+        "servos differ from the model as it says",
+    )
+    add_json(evaluate)
+    evaluate.set_defaults(run=run_evaluate)
+
+
+def register_characters(sub: SubParsers) -> None:
+    """Add ``characters`` to the CLI's subcommands."""
+    characters = sub.add_parser("characters", help="list the bundled characters and terrains")
+    characters.set_defaults(run=run_characters)
+
+
+def print_evaluation(summary: dict, as_json: bool) -> None:
+    """An evaluation summary as one line, or as JSON."""
+    if as_json:
+        print(json.dumps(summary))
+        return
+    print(
+        f"{summary['character']} on {summary['terrain']}, {summary['trials']} trials of "
+        f"{summary['seconds']:g} s: distance mean {summary['distance_mean_m']:.3f} m "
+        f"(min {summary['distance_min_m']:.3f}, max {summary['distance_max_m']:.3f}), "
+        f"falls {summary['falls']}, diverged {summary['diverged']}, "
+        f"mean time {summary['time_mean_s']:.1f} s ({summary['controller']})"
+    )
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    """Run ``evaluate``; exit status."""
+    from sim2real.sim.evaluate import evaluate_policy
+
+    evaluation = evaluate_policy(
+        args.policy,
+        args.terrain,
+        args.trials,
+        args.seed,
+        args.seconds,
+        args.threads,
+        passive=args.passive,
+        servo_params=args.servo_params,
+    )
+    print_evaluation(evaluation.summary(), args.json)
+    return 0
+
+
+def run_characters(args: argparse.Namespace) -> int:
+    """Run ``characters``; exit status."""
+    from sim2real.characters import available_characters
+    from sim2real.sim.terrain import terrain_names
+
+    print("characters:", ", ".join(available_characters()))
+    print("terrains:", ", ".join(terrain_names()))
+    return 0

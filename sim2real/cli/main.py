@@ -1,0 +1,93 @@
+"""The ``sim2real`` command line: one parser, every command family registered the same way.
+
+Each family module has ``register(sub)``, which adds its parsers and sets ``run`` (a function
+``(args) -> exit status``) as their default; ``main`` parses, calls ``args.run(args)`` and maps
+errors to exit statuses: 0 success, 1 unexpected failure, 2 usage or configuration error (bad
+flags, unknown names, malformed files, a policy for another model), 130 on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+from sim2real import __version__
+from sim2real.cli import anneal, bench, demo, evaluate, importers, play
+from sim2real.cli.options import SubParsers
+from sim2real.errors import ConfigError, PolicyMismatchError, Sim2RealError
+
+EXIT_USAGE = 2
+
+
+def _register_deploy_hw_sysid(sub: SubParsers) -> None:
+    # TODO(lead): these families move into sim2real/cli/ with their own register()
+    from sim2real.cli_deploy import add_deploy_parsers, run_deploy, run_export
+    from sim2real.cli_hw import add_hw_parser, run_hw
+    from sim2real.cli_sysid import add_sysid_parsers
+
+    add_deploy_parsers(sub)
+    sub.choices["export"].set_defaults(run=run_export)
+    sub.choices["deploy"].set_defaults(run=run_deploy)
+    add_hw_parser(sub)
+    sub.choices["hw"].set_defaults(run=run_hw)
+    add_sysid_parsers(sub)
+
+
+REGISTRARS: tuple[Callable[[SubParsers], None], ...] = (
+    anneal.register,
+    evaluate.register,
+    demo.register,
+    bench.register,
+    play.register,
+    anneal.register_plot,
+    evaluate.register_characters,
+    _register_deploy_hw_sysid,
+    importers.register,
+)
+"""Every command family, in the order ``sim2real --help`` lists them."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sim2real`` parser with every command registered."""
+    parser = argparse.ArgumentParser(
+        prog="sim2real",
+        description="Anneal PD-target locomotion controllers in MuJoCo (the spider of Poyart "
+        "2010 and friends), evaluate them, and carry them onto Dynamixel servos.",
+    )
+    parser.add_argument("--version", action="version", version=f"sim2real {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for register in REGISTRARS:
+        register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI with ``argv`` (default: sys.argv[1:]); returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_USAGE
+    args.argv = argv
+    try:
+        return args.run(args)
+    except (ConfigError, PolicyMismatchError) as exc:
+        print(f"sim2real {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except Sim2RealError as exc:
+        print(f"sim2real {args.command}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"sim2real {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def entry_point() -> None:
+    """Console-script entry: ``sys.exit(main())``."""
+    try:
+        sys.exit(main())
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        sys.exit(0)

@@ -1,0 +1,76 @@
+"""Option types and flags shared by several ``sim2real`` commands, defined once.
+
+Argparse types raise ``ArgumentTypeError``, so a bad value exits 2 with the flag named.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+SubParsers = argparse._SubParsersAction
+"""What ``ArgumentParser.add_subparsers`` returns: where a command family adds its parsers."""
+
+TERRAIN_HELP = "flat, rough, obstacles, slope or rolling"
+
+
+def int_at_least(low: int) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from exc
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+        return value
+
+    return parse
+
+
+positive_int = int_at_least(1)
+non_negative_int = int_at_least(0)
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from exc
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def default_candidates() -> int:
+    """Candidates simulated at once by default: the CPUs, at most 4."""
+    return max(1, min(os.cpu_count() or 1, 4))
+
+
+def add_json(parser: argparse.ArgumentParser, what: str = "print one JSON object") -> None:
+    """``--json``: machine-readable output."""
+    parser.add_argument("--json", action="store_true", help=what)
+
+
+def add_threads(parser: argparse.ArgumentParser) -> None:
+    """``--threads N``: MuJoCo worker threads (0: all CPUs)."""
+    parser.add_argument(
+        "--threads",
+        type=non_negative_int,
+        default=0,
+        help="MuJoCo worker threads (default 0: all CPUs)",
+    )
+
+
+def add_servo_params(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--servo-params FILE``: a servo-parameter file (TOML ``[servo]``); ``what`` says its use."""
+    parser.add_argument("--servo-params", type=Path, default=None, metavar="FILE", help=what)
+
+
+def add_rig(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--rig FILE``: a rig file; ``what`` says its default."""
+    parser.add_argument("--rig", type=Path, default=None, help=what)
