@@ -76,6 +76,7 @@ def run_demo(
     candidates: int,
     progress: bool = True,
     on_stage: Callable[[str, Any], None] = lambda stage, data: None,
+    dry_run_seconds: float = DRY_RUN_SECONDS,
 ) -> DemoResult:
     """Run the quick start into ``out`` (an old demo there is replaced).
 
@@ -109,7 +110,7 @@ def run_demo(
     onnx_path, error = export_policy(out / "policy.json", out / "policy.onnx", force=True)
     on_stage("exported", (onnx_path, error))
     on_stage("dry-run", None)
-    dry = dry_run(onnx_path, out / "dry_run.csv")
+    dry = dry_run(onnx_path, out / "dry_run.csv", dry_run_seconds)
     on_stage("dry-run-done", dry)
     shipped_path = character_dir("spider") / "policy.json"
     shipped = None
