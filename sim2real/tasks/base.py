@@ -7,9 +7,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from sim2real.config import FitnessConfig
-from sim2real.errors import ConfigError
-
 
 @dataclass(frozen=True)
 class RootTrajectory:
@@ -113,29 +110,3 @@ def heading(quat: np.ndarray) -> np.ndarray:
     hy = 2.0 * (x * y + w * z)
     norm = np.maximum(np.hypot(hx, hy), 1e-12)
     return np.stack([hx / norm, hy / norm], axis=-1)
-
-
-def make_task(
-    fitness: FitnessConfig, observations: tuple[str, ...], index: ModelIndex, where: str = ""
-) -> Task:
-    """The task named by ``[fitness] type``, observing ``observations`` (task.toml names).
-
-    Args:
-        where: the task.toml, named in errors.
-    """
-    from sim2real.tasks.ride import CyclistTask, SnowboarderTask
-    from sim2real.tasks.spider import SpiderTask
-
-    # "walk" is the spider's score under a name that fits any legged walker
-    tasks = {
-        "spider": SpiderTask,
-        "walk": SpiderTask,
-        "cyclist": CyclistTask,
-        "snowboarder": SnowboarderTask,
-    }
-    if fitness.type not in tasks:
-        raise ConfigError(
-            f"{where}: [fitness] type: unknown fitness type {fitness.type!r}; "
-            f"valid types: {', '.join(tasks)}"
-        )
-    return tasks[fitness.type](fitness, observations, index, where)
