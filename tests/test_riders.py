@@ -7,6 +7,7 @@ import pytest
 
 from sim2real.anneal.engines import LocalEngine
 from sim2real.cli import main
+from sim2real.controllers.registry import controller_config
 from sim2real.sim.character import load_character, make_runner
 from sim2real.sim.evaluate import evaluate_policy
 from sim2real.sim.start import training_starts
@@ -17,7 +18,7 @@ from sim2real.sim.start import training_starts
 )
 def test_network_shapes_match_the_task(name: str, n_obs: int, hidden: int, n_joints: int) -> None:
     character = load_character(name)
-    controller, config = character.controller, character.config.controller
+    controller, config = character.controller, controller_config(character.config.controller)
     assert controller.observation_names == config.observations == character.task.observation_names
     assert len(config.observations) == n_obs and config.hidden == (hidden,)
     assert controller.shapes == [(hidden, n_obs), (n_joints, hidden)]

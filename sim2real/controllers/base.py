@@ -51,6 +51,8 @@ class Controller(Protocol):
 
     type_name: str
     joint_names: tuple[str, ...]
+    #: the task's features it reads, in order (empty for an open-loop controller)
+    observation_names: tuple[str, ...]
     space: ParameterSpace
     open_loop: bool
 

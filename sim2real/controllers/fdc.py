@@ -7,16 +7,56 @@ For each actuated joint j::
 clipped to the joint's range. Amplitudes, phases and offsets are annealed; K and f
 come from task.toml and f may be annealed too. It depends only on time, so it is
 open loop: a whole episode of targets can be computed up front.
+
+This module is the FDC's whole registry entry (``CONTROLLER``, at the end): its
+``[controller]`` section (``FdcConfig``), the controller, its rebuild from a policy
+file and its ONNX graph.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sim2real.config.toml_table import TomlTable
 from sim2real.controllers.base import ParameterSpace
+from sim2real.controllers.entry import ControllerType
 from sim2real.errors import ConfigError, PolicyMismatchError
+
+if TYPE_CHECKING:
+    import onnx
+
+
+@dataclass(frozen=True)
+class FdcConfig:
+    """``[controller]`` of ``type = "fdc"``: K, f and how the parameters start.
+
+    Attributes:
+        harmonics: K, sines per joint. frequency_hz: f [Hz] (the start value when annealed).
+        anneal_frequency: whether f is annealed too, within frequency_range_hz [Hz].
+        init_amplitude: initial amplitudes are drawn in [0, this] [rad].
+    """
+
+    harmonics: int = 2
+    frequency_hz: float = 1.0
+    anneal_frequency: bool = False
+    frequency_range_hz: tuple[float, float] = (0.25, 4.0)
+    init_amplitude: float = 0.1
+    type: str = field(default="fdc", init=False)
+
+
+def parse_config(table: TomlTable) -> FdcConfig:
+    """Read the FDC's keys of a ``[controller]`` table."""
+    return FdcConfig(
+        harmonics=table.integer("harmonics", 2, low=1),
+        frequency_hz=table.number("frequency_hz", 1.0, positive=True),
+        anneal_frequency=table.boolean("anneal_frequency", False),
+        frequency_range_hz=table.pair("frequency_range_hz", (0.25, 4.0)),
+        init_amplitude=table.number("init_amplitude", 0.1, low=0.0),
+    )
 
 
 class FrequencyDomainController:
@@ -34,6 +74,7 @@ class FrequencyDomainController:
 
     type_name = "fdc"
     open_loop = True
+    observation_names: tuple[str, ...] = ()
 
     def __init__(
         self,
@@ -182,3 +223,95 @@ class FrequencyDomainController:
         if self.anneal_frequency:
             parts.append(np.array([frequency]))
         return np.concatenate(parts)
+
+
+# --- registry entry -------------------------------------------------------------------
+
+
+def build(
+    config: FdcConfig, joint_names: tuple[str, ...], joint_range: np.ndarray
+) -> FrequencyDomainController:
+    """The FDC a task.toml configures, for a scene's joints and ranges [rad]."""
+    return FrequencyDomainController(
+        joint_names,
+        joint_range,
+        harmonics=config.harmonics,
+        frequency_hz=config.frequency_hz,
+        anneal_frequency=config.anneal_frequency,
+        frequency_range_hz=config.frequency_range_hz,
+        init_amplitude=config.init_amplitude,
+    )
+
+
+def from_hyperparameters(
+    joint_names: tuple[str, ...], hyper: Mapping[str, Any]
+) -> FrequencyDomainController:
+    """The FDC of a policy file, from its ``hyperparameters``."""
+    try:
+        return FrequencyDomainController(
+            joint_names,
+            np.asarray(hyper["joint_range"], dtype=np.float64),
+            harmonics=int(hyper["harmonics"]),
+            frequency_hz=float(hyper["frequency_hz"]),
+            anneal_frequency=bool(hyper["anneal_frequency"]),
+            frequency_range_hz=tuple(hyper["frequency_range_hz"]),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise PolicyMismatchError(f"FDC hyper-parameters are incomplete: {exc}") from exc
+
+
+def onnx_graph(controller: FrequencyDomainController, params: np.ndarray) -> onnx.GraphProto:
+    """The FDC with ``params`` as a graph ``time (1,) [s] -> targets (J,) [rad]``::
+
+        targets = min(max(offset + sum_k(a * sin(w * t + phi)), lower), upper)
+
+    with ``w = 2 pi k f`` per joint and harmonic, so that t = 0 is the start of the episode.
+    """
+    from onnx import TensorProto, helper, numpy_helper
+
+    offset, amplitude, phase, frequency = controller.unpack(params)
+    n_joints, n_k = amplitude.shape[1:]
+    k = np.arange(1, n_k + 1, dtype=np.float64)
+    omega = (2.0 * np.pi * frequency[0] * np.ones((n_joints, 1)) * k).ravel()
+    tensors = {
+        "omega": omega,
+        "phase": phase[0].ravel(),
+        "amplitude": amplitude[0].ravel(),
+        "offset": offset[0],
+        "lower": controller.joint_range[:, 0].copy(),
+        "upper": controller.joint_range[:, 1].copy(),
+    }
+    initializers = [
+        numpy_helper.from_array(v.astype(np.float64), name) for name, v in tensors.items()
+    ]
+    initializers += [
+        numpy_helper.from_array(np.array([n_joints, n_k], dtype=np.int64), "shape"),
+        numpy_helper.from_array(np.array([1], dtype=np.int64), "sum_axis"),
+    ]
+    nodes = [
+        helper.make_node("Mul", ["time", "omega"], ["wt"]),
+        helper.make_node("Add", ["wt", "phase"], ["angle"]),
+        helper.make_node("Sin", ["angle"], ["sine"]),
+        helper.make_node("Mul", ["sine", "amplitude"], ["terms"]),
+        helper.make_node("Reshape", ["terms", "shape"], ["terms_jk"]),
+        helper.make_node("ReduceSum", ["terms_jk", "sum_axis"], ["wave"], keepdims=0),
+        helper.make_node("Add", ["wave", "offset"], ["raw"]),
+        helper.make_node("Max", ["raw", "lower"], ["above"]),
+        helper.make_node("Min", ["above", "upper"], ["targets"]),
+    ]
+    return helper.make_graph(
+        nodes,
+        "fdc",
+        [helper.make_tensor_value_info("time", TensorProto.DOUBLE, [1])],
+        [helper.make_tensor_value_info("targets", TensorProto.DOUBLE, [n_joints])],
+        initializers,
+    )
+
+
+CONTROLLER = ControllerType(
+    name="fdc",
+    parse_config=parse_config,
+    build=build,
+    from_hyperparameters=from_hyperparameters,
+    onnx_graph=onnx_graph,
+)

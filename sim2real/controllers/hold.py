@@ -19,6 +19,7 @@ class HoldController:
 
     type_name = "hold"
     open_loop = True
+    observation_names: tuple[str, ...] = ()
 
     def __init__(self, joint_names: tuple[str, ...], targets: np.ndarray) -> None:
         self.joint_names = tuple(joint_names)

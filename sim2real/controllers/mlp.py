@@ -7,16 +7,80 @@ input's unit) brings each observation to order 1, so that one bound on the weigh
 suits inputs as different as a lean [rad] and a speed [m/s]. The annealed parameters are the
 weights and biases, layer by layer; each is bounded by ``weight_limit``.
 Batched: B parameter vectors and B observations in one call.
+
+This module is the MLP's whole registry entry (``CONTROLLER``, at the end): its
+``[controller]`` section (``MlpConfig``), the controller, its rebuild from a policy
+file and its ONNX graph.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sim2real.config.toml_table import TomlTable
 from sim2real.controllers.base import ParameterSpace
+from sim2real.controllers.entry import ControllerType
 from sim2real.errors import ConfigError, PolicyMismatchError
+
+if TYPE_CHECKING:
+    import onnx
+
+
+@dataclass(frozen=True)
+class MlpConfig:
+    """``[controller]`` of ``type = "mlp"``: the network's inputs, layers and bounds.
+
+    Attributes:
+        observations: the task's features the network reads, in order.
+        observation_scale: each input is divided by its scale (in the input's unit).
+        hidden: sizes of the hidden layers. weight_limit: bound on every weight and bias.
+        init_scale: initial weights are drawn in [-init_scale, init_scale].
+    """
+
+    observations: tuple[str, ...]
+    observation_scale: tuple[float, ...]
+    hidden: tuple[int, ...] = (4,)
+    weight_limit: float = 4.0
+    init_scale: float = 0.5
+    type: str = field(default="mlp", init=False)
+
+
+def parse_config(table: TomlTable) -> MlpConfig:
+    """Read the MLP's keys of a ``[controller]`` table."""
+    observations = table.data.pop("observations", None)
+    if (
+        not isinstance(observations, list)
+        or not observations
+        or not all(isinstance(o, str) for o in observations)
+    ):
+        raise ConfigError(f"{table.where('observations')}: expected a list of names")
+    scale = table.data.pop("observation_scale", [1.0] * len(observations))
+    if (
+        not isinstance(scale, list)
+        or len(scale) != len(observations)
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in scale)
+        or not all(v > 0 for v in scale)
+    ):
+        raise ConfigError(
+            f"{table.where('observation_scale')}: expected {len(observations)} numbers > 0 "
+            f"(one per observation, in its unit), got {scale!r}"
+        )
+    hidden = table.data.pop("hidden", [4])
+    if not isinstance(hidden, list) or not all(
+        isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden
+    ):
+        raise ConfigError(f"{table.where('hidden')}: expected a list of layer sizes >= 1")
+    return MlpConfig(
+        observations=tuple(observations),
+        observation_scale=tuple(float(v) for v in scale),
+        hidden=tuple(hidden),
+        weight_limit=table.number("weight_limit", 4.0, positive=True),
+        init_scale=table.number("init_scale", 0.5, low=0.0),
+    )
 
 
 class MLPController:
@@ -138,3 +202,85 @@ class MLPController:
         except (KeyError, TypeError, ValueError) as exc:
             raise PolicyMismatchError(f"MLP params are malformed: {exc}") from exc
         return np.concatenate(parts)
+
+
+# --- registry entry -------------------------------------------------------------------
+
+
+def build(
+    config: MlpConfig, joint_names: tuple[str, ...], joint_range: np.ndarray
+) -> MLPController:
+    """The MLP a task.toml configures, for a scene's joints and ranges [rad]."""
+    return MLPController(
+        joint_names,
+        joint_range,
+        config.observations,
+        hidden=config.hidden,
+        weight_limit=config.weight_limit,
+        init_scale=config.init_scale,
+        observation_scale=config.observation_scale or None,
+    )
+
+
+def from_hyperparameters(joint_names: tuple[str, ...], hyper: Mapping[str, Any]) -> MLPController:
+    """The MLP of a policy file, from its ``hyperparameters``."""
+    try:
+        return MLPController(
+            joint_names,
+            np.asarray(hyper["joint_range"], dtype=np.float64),
+            tuple(hyper["observation_names"]),
+            hidden=tuple(hyper["hidden"]),
+            weight_limit=float(hyper["weight_limit"]),
+            observation_scale=tuple(hyper["observation_scale"]),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise PolicyMismatchError(f"MLP hyper-parameters are incomplete: {exc}") from exc
+
+
+def onnx_graph(controller: MLPController, params: np.ndarray) -> onnx.GraphProto:
+    """The MLP with ``params`` as a graph ``observation (1, n_obs) -> targets (J,) [rad]``:
+    Div by the scales, then MatMul, Add, Tanh per layer, then the scaling to the joint ranges."""
+    from onnx import TensorProto, helper, numpy_helper
+
+    initializers = [numpy_helper.from_array(controller.observation_scale.copy(), "obs_scale")]
+    nodes = [helper.make_node("Div", ["observation", "obs_scale"], ["scaled_obs"])]
+    current = "scaled_obs"
+    for index, (weight, bias) in enumerate(controller.layers(params), start=1):
+        initializers += [
+            numpy_helper.from_array(weight[0].T.copy(), f"w{index}"),
+            numpy_helper.from_array(bias[0].copy(), f"b{index}"),
+        ]
+        nodes += [
+            helper.make_node("MatMul", [current, f"w{index}"], [f"z{index}"]),
+            helper.make_node("Add", [f"z{index}", f"b{index}"], [f"a{index}"]),
+            helper.make_node("Tanh", [f"a{index}"], [f"h{index}"]),
+        ]
+        current = f"h{index}"
+    n_joints = len(controller.joint_names)
+    initializers += [
+        numpy_helper.from_array(controller.half_range.copy(), "half_range"),
+        numpy_helper.from_array(controller.center.copy(), "center"),
+        numpy_helper.from_array(np.array([n_joints], dtype=np.int64), "out_shape"),
+    ]
+    nodes += [
+        helper.make_node("Mul", [current, "half_range"], ["scaled"]),
+        helper.make_node("Add", ["scaled", "center"], ["targets_2d"]),
+        helper.make_node("Reshape", ["targets_2d", "out_shape"], ["targets"]),
+    ]
+    n_obs = len(controller.observation_names)
+    return helper.make_graph(
+        nodes,
+        "mlp",
+        [helper.make_tensor_value_info("observation", TensorProto.DOUBLE, [1, n_obs])],
+        [helper.make_tensor_value_info("targets", TensorProto.DOUBLE, [n_joints])],
+        initializers,
+    )
+
+
+CONTROLLER = ControllerType(
+    name="mlp",
+    parse_config=parse_config,
+    build=build,
+    from_hyperparameters=from_hyperparameters,
+    onnx_graph=onnx_graph,
+)

@@ -168,12 +168,15 @@ def write_character(out: Path, files: dict[str, str], force: bool) -> list[Path]
 def _check_loads(folder: Path, out: Path) -> None:
     """Load the staged folder as ``sim2real anneal`` would; errors name the real files."""
     from sim2real.config import load_task
+    from sim2real.controllers.registry import controller_config
     from sim2real.sim.scene import load_scene
 
     if not (folder / "task.toml").is_file():
         return  # a model written alone into a folder without a task: compiled already
     try:
-        load_scene(load_task(folder))
+        task = load_task(folder)
+        controller_config(task.controller)
+        load_scene(task)
     except ConfigError as exc:
         message = str(exc).replace(str(folder), str(out))
         raise ConfigError(f"the imported character does not load: {message}") from exc

@@ -16,7 +16,7 @@ from sim2real import __version__
 from sim2real.characters import character_dir
 from sim2real.config import TaskConfig, load_task
 from sim2real.controllers.base import Controller
-from sim2real.controllers.factory import make_controller
+from sim2real.controllers.registry import controller_config, make_controller
 from sim2real.errors import PolicyMismatchError
 from sim2real.policy.policy_file import PolicyFile
 from sim2real.sim.rollout import EpisodeRunner
@@ -47,10 +47,11 @@ class Character:
 def load_character(name_or_path: str | Path, terrain: str = "flat", seed: int = 0) -> Character:
     """Load a bundled character by name, or a model folder by path."""
     config = load_task(character_dir(name_or_path))
+    controller_settings = controller_config(config.controller)
     scene = load_scene(config, terrain, seed)
-    controller = make_controller(config.controller, scene.joint_names, scene.joint_range)
+    controller = make_controller(controller_settings, scene.joint_names, scene.joint_range)
     task = make_task(
-        config.fitness, config.controller.observations, scene.task_index(), str(config.path)
+        config.fitness, controller.observation_names, scene.task_index(), str(config.path)
     )
     return Character(config, scene, controller, task, terrain, seed)
 

@@ -8,6 +8,7 @@ from conftest import body, leg, two_legs
 
 from sim2real.cli import main
 from sim2real.config import load_task
+from sim2real.controllers.registry import controller_config
 from sim2real.sim.character import load_character
 
 
@@ -19,7 +20,8 @@ def test_import_writes_a_character_that_loads_and_anneals(
     assert sorted(p.name for p in out.iterdir()) == ["biped.xml", "scene.xml", "task.toml"]
     assert "2 actuated" in capsys.readouterr().out
     task = load_task(out)  # the skeleton passes the strict task.toml schema
-    assert (task.name, task.root_body, task.fitness.type, task.controller.type) == (
+    controller = controller_config(task.controller)
+    assert (task.name, task.root_body, task.fitness.type, controller.type) == (
         "biped",
         "body",
         "walk",

@@ -1,147 +1,23 @@
-"""task.toml -> frozen, validated dataclasses.
+"""The task.toml schema: a character's task file -> frozen, validated dataclasses.
 
 Every error names the file and the key (``models/spider/task.toml: [anneal] rate``)
 and says what a valid value looks like. Unknown keys are refused, so a typo is
 caught on the desk, not on the robot.
+
+The ``[controller]`` table is kept unread (``TaskConfig.controller``): each controller
+type owns its section, and ``sim2real.controllers.registry.controller_config``
+validates it.
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from sim2real.config.toml_table import TomlTable, read_toml
 from sim2real.errors import ConfigError
-
-
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file; a syntax error names the file, line and column."""
-    try:
-        with open(path, "rb") as handle:
-            return tomllib.load(handle)
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{path}: file not found") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: malformed TOML: {exc}") from exc
-
-
-class TomlTable:
-    """One TOML table being read: hands out keys, checks types, refuses leftovers."""
-
-    def __init__(self, path: Path, name: str, data: Any) -> None:
-        if not isinstance(data, dict):
-            raise ConfigError(f"{path}: [{name}] must be a table")
-        self.path, self.name, self.data = path, name, dict(data)
-
-    def where(self, key: str) -> str:
-        return f"{self.path}: [{self.name}] {key}"
-
-    def table(self, key: str, required: bool = True) -> TomlTable:
-        sub = f"{self.name}.{key}" if self.name else key
-        if key not in self.data:
-            if required:
-                raise ConfigError(f"{self.path}: missing table [{sub}]")
-            return TomlTable(self.path, sub, {})
-        return TomlTable(self.path, sub, self.data.pop(key))
-
-    def _get(self, key: str, default: Any) -> Any:
-        if key in self.data:
-            return self.data.pop(key)
-        if default is _REQUIRED:
-            raise ConfigError(f"{self.where(key)}: missing key")
-        return default
-
-    def string(self, key: str, default: Any = None) -> str:
-        value = self._get(key, _REQUIRED if default is None else default)
-        if not isinstance(value, str) or not value:
-            raise ConfigError(f"{self.where(key)}: expected a non-empty string, got {value!r}")
-        return value
-
-    def number(
-        self,
-        key: str,
-        default: float | None = None,
-        low: float = -math.inf,
-        high: float = math.inf,
-        positive: bool = False,
-    ) -> float:
-        value = self._get(key, _REQUIRED if default is None else default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{self.where(key)}: expected a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value) or value < low or value > high or (positive and value <= 0):
-            bound = "> 0" if positive else f"in [{low}, {high}]"
-            raise ConfigError(f"{self.where(key)}: {value} is out of range; expected {bound}")
-        return value
-
-    def integer(self, key: str, default: int | None = None, low: int = 0) -> int:
-        value = self._get(key, _REQUIRED if default is None else default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"{self.where(key)}: expected an integer >= {low}, got {value!r}")
-        return value
-
-    def boolean(self, key: str, default: bool) -> bool:
-        value = self._get(key, default)
-        if not isinstance(value, bool):
-            raise ConfigError(f"{self.where(key)}: expected true or false, got {value!r}")
-        return value
-
-    def pair(self, key: str, default: tuple[float, float] | None = None) -> tuple[float, float]:
-        value = self._get(key, _REQUIRED if default is None else list(default))
-        ok = (
-            isinstance(value, list)
-            and len(value) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-        )
-        if not ok or value[0] > value[1]:
-            raise ConfigError(
-                f"{self.where(key)}: expected [low, high] with low <= high, got {value!r}"
-            )
-        return float(value[0]), float(value[1])
-
-    def vector2(
-        self, key: str, default: tuple[float, float], positive: bool = False
-    ) -> tuple[float, float]:
-        """Two numbers, e.g. an [x, y] size or position."""
-        value = self._get(key, list(default))
-        ok = (
-            isinstance(value, list)
-            and len(value) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-            and (not positive or all(v > 0 for v in value))
-        )
-        if not ok:
-            kind = "two numbers > 0" if positive else "two numbers"
-            raise ConfigError(f"{self.where(key)}: expected [x, y], {kind}, got {value!r}")
-        return float(value[0]), float(value[1])
-
-    def finish(self) -> None:
-        """Refuse any key nobody asked for (usually a typo)."""
-        if self.data:
-            keys = ", ".join(sorted(self.data))
-            raise ConfigError(f"{self.path}: [{self.name}] has unknown key(s): {keys}")
-
-
-_REQUIRED = object()
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Controller type and hyper-parameters: the FDC's K and f, or the MLP's layers."""
-
-    type: str
-    harmonics: int = 2
-    frequency_hz: float = 1.0
-    anneal_frequency: bool = False
-    frequency_range_hz: tuple[float, float] = (0.25, 4.0)
-    init_amplitude: float = 0.1
-    observations: tuple[str, ...] = ()
-    observation_scale: tuple[float, ...] = ()
-    hidden: tuple[int, ...] = (4,)
-    weight_limit: float = 4.0
-    init_scale: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -248,6 +124,8 @@ class TaskConfig:
         folder: the character's model folder.
         control_dt: control period [s]. sim_dt: physics step [s].
         episode_seconds: default episode length [s].
+        controller: the ``[controller]`` table, unread: the controller registry reads it
+            (``sim2real.controllers.registry.controller_config``, which reads a copy).
         terrains: per-terrain parameter tables, by terrain name.
         start_heading_rad, start_lean_rad: ``evaluate`` turns and leans each trial's start
             by a uniform draw in [-x, x] ([evaluate] heading_deg, lean_deg).
@@ -265,7 +143,7 @@ class TaskConfig:
     control_dt: float
     sim_dt: float
     episode_seconds: float
-    controller: ControllerConfig
+    controller: TomlTable
     anneal: AnnealConfig
     fitness: FitnessConfig
     init_noise_rad: float
@@ -285,9 +163,14 @@ class TaskConfig:
 #: how ``[randomize] score`` turns a candidate's copies into its fitness
 RANDOMIZE_SCORES = ("mean", "worst", "mean-spread")
 
-#: actuator history sim2real keeps for command latency [s] (sim/servo.py)
+#: actuator history sim2real keeps for command latency [s]: the longest latency a task may
+#: ask for; sim/servo.py sizes the MJCF actuator history to hold it
 HISTORY_S = 0.1
 
+#: the parameter groups an ``[anneal.step]`` table sets a step constant k for: those of
+#: every controller's parameter space (FDC: offset, amplitude, phase, frequency; MLP:
+#: weight, bias). tests/controllers/test_registry.py checks that each registered
+#: controller's groups are among them.
 STEP_GROUPS = ("offset", "amplitude", "phase", "frequency", "weight", "bias")
 
 
@@ -331,50 +214,8 @@ def load_task(folder: Path) -> TaskConfig:
     seconds = episode.number("seconds", 10.0, positive=True)
     episode.finish()
 
-    ctl = root.table("controller")
-    kind = ctl.string("type")
-    if kind == "mlp":
-        observations = ctl.data.pop("observations", None)
-        if (
-            not isinstance(observations, list)
-            or not observations
-            or not all(isinstance(o, str) for o in observations)
-        ):
-            raise ConfigError(f"{ctl.where('observations')}: expected a list of names")
-        scale = ctl.data.pop("observation_scale", [1.0] * len(observations))
-        if (
-            not isinstance(scale, list)
-            or len(scale) != len(observations)
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in scale)
-            or not all(v > 0 for v in scale)
-        ):
-            raise ConfigError(
-                f"{ctl.where('observation_scale')}: expected {len(observations)} numbers > 0 "
-                f"(one per observation, in its unit), got {scale!r}"
-            )
-        hidden = ctl.data.pop("hidden", [4])
-        if not isinstance(hidden, list) or not all(
-            isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden
-        ):
-            raise ConfigError(f"{ctl.where('hidden')}: expected a list of layer sizes >= 1")
-        controller = ControllerConfig(
-            type=kind,
-            observations=tuple(observations),
-            observation_scale=tuple(float(v) for v in scale),
-            hidden=tuple(hidden),
-            weight_limit=ctl.number("weight_limit", 4.0, positive=True),
-            init_scale=ctl.number("init_scale", 0.5, low=0.0),
-        )
-    else:
-        controller = ControllerConfig(
-            type=kind,
-            harmonics=ctl.integer("harmonics", 2, low=1),
-            frequency_hz=ctl.number("frequency_hz", 1.0, positive=True),
-            anneal_frequency=ctl.boolean("anneal_frequency", False),
-            frequency_range_hz=ctl.pair("frequency_range_hz", (0.25, 4.0)),
-            init_amplitude=ctl.number("init_amplitude", 0.1, low=0.0),
-        )
-    ctl.finish()
+    # [controller] belongs to the controller type it names (sim2real.controllers.registry)
+    controller = root.table("controller")
 
     ann = root.table("anneal")
     step_table = ann.table("step")
