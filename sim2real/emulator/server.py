@@ -1,11 +1,18 @@
-"""The virtual chain on a pseudo-terminal, in real time.
+"""The virtual chain on a pseudo-terminal, on an injected clock (real time by default).
 
 ``Emulator`` opens a pty, builds one ``ServoDevice`` per joint of a rig (ids and
 models from the rig file), and serves the instruction packets a host writes to
 the pty's device path, with the unmodified dynamixel_sdk and pyserial on the
-other side. One loop does everything, so no locks are needed: read what arrived,
-advance the servos (or the MuJoCo rig) to the present time, answer, sleep until
-the next byte or millisecond.
+other side. One loop does everything, so no locks are needed: advance the servos
+(or the MuJoCo rig) to the present time, wait for the next byte or millisecond,
+answer what arrived.
+
+Every time-based behaviour follows the injected ``clock`` (``sim2real.servos.clock``):
+the servos' motion, watchdog and heating, the physics, the faults' times and the
+wire timing. ``sim2real hw emulate`` runs on the real ``MonotonicClock``; a test
+passes a ``ManualClock`` and calls ``step(seconds)``, which returns once the
+serving thread has brought everything to the new time, so what it asserts next
+does not depend on how fast threads run.
 
 Options: ``wire_timing`` delays every reply by its bytes' time at the rig's baud
 (10 bits per byte) plus the servo's Return Delay Time, replies of one read going
@@ -23,7 +30,6 @@ import os
 import random
 import select
 import threading
-import time
 import tty
 from collections import deque
 from dataclasses import dataclass, field
@@ -32,10 +38,13 @@ from typing import Any
 from sim2real.emulator import protocol as p
 from sim2real.emulator.chain import Reply, VirtualChain
 from sim2real.rig import RigConfig
+from sim2real.servos.clock import Clock, ManualClock, MonotonicClock
 from sim2real.servos.device import OVERLOAD_BIT, ServoDevice
 
 #: a partial packet is dropped after the line has been idle this long [s]
 IDLE_RESYNC_S = 0.01
+#: the loop advances the servos at least this often [s]
+POLL_S = 0.001
 
 
 @dataclass
@@ -64,10 +73,12 @@ class Emulator:
         rig: ids, models, calibration (for physics) and the baud (for wire timing).
         physics: move the servos by MuJoCo (needs the rig's character model).
         wire_timing: delay replies as a real bus would.
-        faults: faults to inject.
+        faults: faults to inject (their times are bus times [s]).
+        terrain: with physics, the terrain of the simulated rig.
         servo: with physics, how the servos differ from sim2real's servo model (a
             ``sim2real.sim.servo.ServoDeviation``, e.g. from a servo-parameter file).
-        device_params: extra ``ServoDevice`` keyword arguments (e.g. motor params).
+        clock: where time comes from; bus time is its time since construction [s].
+            Default: the real ``MonotonicClock``.
     """
 
     def __init__(
@@ -78,8 +89,10 @@ class Emulator:
         faults: Faults | None = None,
         terrain: str = "flat",
         servo: Any = None,
+        clock: Clock | None = None,
     ) -> None:
         self.rig = rig
+        self.clock: Clock = clock or MonotonicClock()
         self.faults = faults or Faults()
         self.wire_timing = wire_timing
         self._rng = random.Random(self.faults.seed)
@@ -105,11 +118,14 @@ class Emulator:
         self.path = os.ttyname(self.slave)
         self.reader = p.PacketReader()
         self._outbox: deque[tuple[float, bytes]] = deque()
-        self._start = time.monotonic()
+        self._start = self.clock()
         self._last_advance = 0.0
         self._last_rx = 0.0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._reached = 0.0  # the bus time the servos were last brought to [s]
+        self._serving = False
+        self._waiter: tuple[float, threading.Event] | None = None
         self.unplugged = False
         self.error: BaseException | None = None
         self.stats: dict[str, Any] = {
@@ -124,10 +140,11 @@ class Emulator:
     # --- lifetime ---------------------------------------------------------------------
 
     def now(self) -> float:
-        """Bus time [s] since the emulator started."""
-        return time.monotonic() - self._start
+        """Bus time [s]: the clock's time since the emulator was made."""
+        return self.clock() - self._start
 
     def start(self) -> Emulator:
+        self._serving = True  # from here on, wait_until waits for the loop
         self._thread = threading.Thread(target=self._serve_guarded, name="emulator", daemon=True)
         self._thread.start()
         return self
@@ -166,6 +183,14 @@ class Emulator:
 
     def serve_forever(self) -> None:
         """Serve until ``stop()`` or an unplug."""
+        self._serving = True
+        try:
+            self._serve()
+        finally:
+            self._serving = False
+            self._wake_waiter(float("inf"))  # nothing more will happen: do not keep it waiting
+
+    def _serve(self) -> None:
         last_iteration = self.now()
         while not self._stop.is_set():
             now = self.now()
@@ -175,15 +200,14 @@ class Emulator:
                 self.stats["max_loop_gap_s"] = gap
             if gap > 0.02:
                 self.stats["loop_gaps_over_20ms"] += 1
-            if self.faults.unplug_at is not None and now >= self.faults.unplug_at:
-                self.unplugged = True
-                self.close()
+            if not self._bring_to(now):
                 return
-            self._inject(now)
-            timeout = 0.001
+            # wait for bytes; what arrives is answered with the state of this advance (at
+            # most a millisecond old), and the servos move on at the next iteration
+            due = POLL_S
             if self._outbox:
-                timeout = max(0.0, min(timeout, self._outbox[0][0] - now))
-            readable, _, _ = select.select([self.master], [], [], timeout)
+                due = min(due, self._outbox[0][0] - now)
+            readable, _, _ = select.select([self.master], [], [], self.clock.real_wait(due))
             now = self.now()
             if readable:
                 try:
@@ -199,9 +223,57 @@ class Emulator:
             elif self.reader.pending and now - self._last_rx > IDLE_RESYNC_S:
                 for packet in self.reader.resync():  # a half packet that never completed
                     self._answer(packet, now)
-            # answer first (with the state of the last advance, < 1 ms old), then move on
             self._flush(self.now())
-            self._advance(self.now())
+
+    def _bring_to(self, now: float) -> bool:
+        """Everything due by bus time ``now`` [s]; False once unplugged (the pty is closed)."""
+        if self.faults.unplug_at is not None and now >= self.faults.unplug_at:
+            self.unplugged = True
+            self.close()
+            return False
+        self._inject(now)
+        self._advance(now)
+        self._reached = now
+        self._wake_waiter(now)
+        return True
+
+    def _wake_waiter(self, now: float) -> None:
+        waiter = self._waiter
+        if waiter is not None and now >= waiter[0]:
+            waiter[1].set()
+
+    # --- stepped time (a ManualClock) -------------------------------------------------
+
+    def wait_until(self, bus_time: float, timeout: float = 5.0) -> None:
+        """Return once the servos, faults and physics have been brought to ``bus_time`` [s].
+
+        With the serving loop running (``start()``, ``serve_forever()``) this waits for
+        it, up to ``timeout`` real seconds (TimeoutError after that); it returns at once
+        when the loop has ended (stopped or unplugged). Without a loop it brings them
+        there itself.
+        """
+        if not self._serving:
+            if self.master >= 0 and bus_time > self._reached:
+                self._bring_to(bus_time)
+            return
+        event = threading.Event()
+        self._waiter = (bus_time, event)
+        try:
+            if self._reached >= bus_time or not self._serving:
+                return
+            if not event.wait(timeout):
+                raise TimeoutError(
+                    f"the emulator did not reach bus time {bus_time:.3f} s in {timeout} s"
+                )
+        finally:
+            self._waiter = None
+
+    def step(self, seconds: float, timeout: float = 5.0) -> None:
+        """Advance the injected ``ManualClock`` by ``seconds`` [s]; see ``wait_until``."""
+        if not isinstance(self.clock, ManualClock):
+            raise TypeError("step() needs an Emulator made with clock=ManualClock()")
+        self.clock.advance(seconds)
+        self.wait_until(self.now(), timeout)
 
     def _inject(self, now: float) -> None:
         for servo_id, at in list(self.faults.overload_at.items()):
