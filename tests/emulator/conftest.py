@@ -1,18 +1,37 @@
-"""An emulator per test, and an unmodified dynamixel_sdk PortHandler opened on its pty."""
+"""An emulator per test on a stepped clock, and an unmodified dynamixel_sdk PortHandler on its pty.
+
+The emulator's time moves only by ``emulator.step(seconds)``; its serving thread
+answers packets at once, whatever the clock says.
+"""
 
 from __future__ import annotations
+
+import select
 
 import dynamixel_sdk as sdk
 import pytest
 
+from sim2real.emulator import protocol as p
 from sim2real.emulator.server import Emulator
+from sim2real.servos.clock import ManualClock
 
 
 @pytest.fixture()
 def emulator(rig):
-    with Emulator(rig) as emu:
+    with Emulator(rig, clock=ManualClock()) as emu:
         yield emu
     assert emu.error is None, emu.error
+
+
+def read_replies(port: sdk.PortHandler, timeout: float = 1.0) -> list[p.Packet]:
+    """The status packets that arrive on ``port``: waits for the first, up to ``timeout`` [s].
+
+    Waits on the port's descriptor, so it returns as soon as a whole packet is in.
+    """
+    reader, got = p.PacketReader(), []
+    while not got and select.select([port.ser.fileno()], [], [], timeout)[0]:
+        got = reader.feed(port.readPort(256))
+    return got
 
 
 class PatientPortHandler(sdk.PortHandler):

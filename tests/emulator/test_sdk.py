@@ -1,13 +1,15 @@
-"""The virtual chain, driven through the unmodified dynamixel_sdk on its pty."""
+"""The virtual chain, driven through the unmodified dynamixel_sdk on its pty.
+
+The emulator runs on a stepped clock (conftest): time passes only by ``emulator.step``.
+"""
 
 from __future__ import annotations
-
-import time
 
 import dynamixel_sdk as sdk
 import pytest
 
 from sim2real.emulator import protocol as p
+from tests.emulator.conftest import read_replies
 
 OK = sdk.COMM_SUCCESS
 LED, P_GAIN, GOAL, TORQUE, RETURN_DELAY, MODEL, HW_ERROR = 65, 84, 116, 64, 9, 0, 70
@@ -75,9 +77,9 @@ def test_reg_write_then_action(port, ph, emulator) -> None:
     assert emulator.device(6).regs["led"] == 0
     assert ph.action(port, 6) == OK
     # the SDK does not wait for ACTION's status, which a servo at Status Return Level 2
-    # still sends: drop it, or the next read takes it for its own answer
-    time.sleep(0.02)
-    port.clearPort()
+    # still sends: take it, or the next read takes it for its own answer
+    (status,) = read_replies(port)
+    assert (status.servo_id, status.params) == (6, bytes([0]))
     assert ph.read1ByteTxRx(port, 6, LED) == (1, OK, 0)
 
 
@@ -109,12 +111,7 @@ def test_factory_reset(port, ph) -> None:
 def _raw(port, packet: bytes) -> list[p.Packet]:
     port.clearPort()
     port.writePort(list(packet))
-    deadline = time.monotonic() + 0.5
-    reader, got = p.PacketReader(), []
-    while time.monotonic() < deadline and not got:
-        got = reader.feed(port.readPort(256))
-        time.sleep(0.002)
-    return got
+    return read_replies(port)
 
 
 def test_access_error_for_read_only_items_and_locked_eeprom(port, ph) -> None:
@@ -156,7 +153,7 @@ def test_result_fail_for_clear_while_moving(port, ph, emulator) -> None:
     assert reply.params[0] == 0  # at rest: done
     assert ph.write1ByteTxRx(port, 5, TORQUE, 1) == (OK, 0)
     assert ph.write4ByteTxRx(port, 5, GOAL, 2048 + 1500) == (OK, 0)
-    time.sleep(0.05)
+    emulator.step(0.05)
     assert ph.read1ByteTxRx(port, 5, 122)[0] == 1  # Moving
     (reply,) = _raw(port, clear)
     assert reply.params[0] == p.RESULT_FAIL
@@ -182,7 +179,7 @@ def test_goal_position_is_tracked_and_presents_update(port, ph, emulator) -> Non
     assert ph.write1ByteTxRx(port, 1, TORQUE, 1) == (OK, 0)
     tick_before, _, _ = ph.read2ByteTxRx(port, 1, 120)
     assert ph.write4ByteTxRx(port, 1, GOAL, 2048 + 300) == (OK, 0)
-    time.sleep(0.3)
+    emulator.step(0.3)
     position, result, _ = ph.read4ByteTxRx(port, 1, 132)
     assert result == OK and abs(position - 2348) <= 6
     tick_after, _, _ = ph.read2ByteTxRx(port, 1, 120)
@@ -193,7 +190,9 @@ def test_goal_position_is_tracked_and_presents_update(port, ph, emulator) -> Non
 def test_bus_watchdog_stops_a_servo_when_the_host_goes_silent(port, ph, emulator) -> None:
     assert ph.write1ByteTxRx(port, 2, 98, 5) == (OK, 0)  # 100 ms
     assert ph.write1ByteTxRx(port, 2, TORQUE, 1) == (OK, 0)
-    time.sleep(0.35)  # silence
+    emulator.step(0.09)  # silence, shorter than the watchdog
+    assert emulator.device(2).regs["bus_watchdog"] == 5
+    emulator.step(0.26)  # silence, longer
     value, _, _ = ph.read1ByteTxRx(port, 2, 98)
     assert value == 0xFF  # -1: expired
     assert ph.write4ByteTxRx(port, 2, GOAL, 2500)[1] == p.DATA_RANGE_ERROR
@@ -205,9 +204,9 @@ def test_overload_shuts_the_servo_down(port, ph, emulator) -> None:
     assert ph.write1ByteTxRx(port, 4, TORQUE, 1) == (OK, 0)
     emulator.device(4).external_torque = -3.0  # blocked: more than the stall torque
     assert ph.write4ByteTxRx(port, 4, GOAL, 2548) == (OK, 0)
-    deadline = time.monotonic() + 5
-    while emulator.device(4).regs["hardware_error_status"] == 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    emulator.step(1.9)  # saturated for less than the 2 s an overload takes
+    assert ph.read1ByteTxRx(port, 4, HW_ERROR) == (0, OK, 0)
+    emulator.step(0.2)
     value, result, error = ph.read1ByteTxRx(port, 4, HW_ERROR)
     assert result == OK and value == 0x20 and error & 0x80
     assert ph.read1ByteTxRx(port, 4, TORQUE)[0] == 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import pytest
@@ -11,27 +10,28 @@ import pytest
 from sim2real.cli import main
 from sim2real.emulator.server import Emulator
 from sim2real.hal.dynamixel import DynamixelBus
+from sim2real.servos.clock import ManualClock
 from sim2real.sim.servo import rig_actuator
 from tests.sim.conftest import HIDDEN
 
 
 def test_the_physics_takes_the_servo_model_and_its_deviation(rig) -> None:
-    with Emulator(rig, physics=True, servo=HIDDEN) as emu:
+    with Emulator(rig, physics=True, servo=HIDDEN, clock=ManualClock()) as emu:
         bus = DynamixelBus(rig=rig, port_name=emu.path)
         bus.open()
         bus.configure()
-        bus.set_torque(True)
-        bus.write_targets({name: 0.0 for name in rig.joint_names})
         physics = emu.physics
         model = physics.model
         nominal = rig_actuator(rig)
         _, act, _, dof, _ = physics.joints[0]
-        # the emulator answers first and steps the physics after, so the gains of a
-        # servo whose torque just went on reach the actuator at a later step
-        deadline = time.monotonic() + 5.0
-        while model.actuator_gainprm[act, 0] == 0.0 and time.monotonic() < deadline:
-            bus.read_state()
-            time.sleep(0.01)
+        emu.step(0.01)
+        assert model.actuator_gainprm[act, 0] == 0.0  # torque off: a limp joint
+        bus.set_torque(True)
+        bus.write_targets({name: 0.0 for name in rig.joint_names})
+        # the emulator answers first and steps the physics after: once a read has been
+        # answered, the writes before it are in, and the next physics step takes them
+        bus.read_state()
+        emu.step(0.01)
         assert model.actuator_delay[act] == pytest.approx(0.02)
         assert model.dof_frictionloss[dof] == pytest.approx(2 * nominal.frictionloss)
         assert model.dof_damping[dof] == pytest.approx(nominal.damping)
