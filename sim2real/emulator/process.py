@@ -2,7 +2,8 @@
 
 A host that busy-polls the serial port (dynamixel_sdk does) and an emulator in
 the same process share one GIL; in separate processes they run on separate
-cores, as a real bus and its servos do. Usage::
+cores, as a real bus and its servos do. It runs on the real clock, as ``hw emulate``
+always does (a stepped clock is for an ``Emulator`` in the test's own process). Usage::
 
     with EmulatorProcess(rig_path, physics=True) as emu:
         bus = DynamixelBus(rig=rig, port_name=emu.path)
