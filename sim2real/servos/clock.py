@@ -36,8 +36,7 @@ class Clock(Protocol):
 class MonotonicClock:
     """The real clock: ``time.monotonic`` [s]."""
 
-    def __call__(self) -> float:
-        return time.monotonic()
+    __call__ = staticmethod(time.monotonic)  # called as often as the loop turns: no wrapper
 
     def real_wait(self, seconds: float) -> float:
         return max(0.0, seconds)
