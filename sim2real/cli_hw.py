@@ -20,12 +20,8 @@ from typing import Any
 from sim2real.errors import BusError, ConfigError
 from sim2real.hal.bus import RegisterBus, ServoHealth, describe
 from sim2real.rig import RigConfig, bare_rig, default_rig_path, load_rig, rig_to_toml
-from sim2real.servos.models import (
-    BAUD_RATES,
-    XL430_W250,
-    decode_hardware_error,
-    servo_model_by_number,
-)
+from sim2real.servos.models import BAUD_RATES, XL430_W250, servo_model_by_number
+from sim2real.servos.status import decode_hardware_error
 
 FAULT_HELP = (
     "with --mock: inject a fault, KIND:ID with KIND missing, overload, timeout, or "

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from sim2real.emulator import protocol as p
 from sim2real.servos.device import ServoDevice
+from sim2real.servos.status import error_code
 
 #: the CLEAR instruction's parameters that clear the multi-turn count
 CLEAR_MULTI_TURN = bytes([0x01, 0x44, 0x58, 0x4C, 0x22])
@@ -112,7 +113,7 @@ class VirtualChain:
             if len(params) < 3:
                 error = p.DATA_LENGTH_ERROR
             elif inst == p.WRITE:
-                error = device.write(_u16(params, 0), params[2:]) & 0x7F
+                error = error_code(device.write(_u16(params, 0), params[2:]))
             else:
                 error, _ = device.check_write(_u16(params, 0), params[2:])
                 if not error:

@@ -12,6 +12,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+#: status error numbers (bits 0-6 of the error byte; bit 7 is the Alert flag), re-exported
+#: for the chain and its tests
+from sim2real.servos.status import ACCESS_ERROR as ACCESS_ERROR
+from sim2real.servos.status import CRC_ERROR as CRC_ERROR
+from sim2real.servos.status import DATA_LENGTH_ERROR as DATA_LENGTH_ERROR
+from sim2real.servos.status import DATA_RANGE_ERROR as DATA_RANGE_ERROR
+from sim2real.servos.status import INSTRUCTION_ERROR as INSTRUCTION_ERROR
+from sim2real.servos.status import RESULT_FAIL as RESULT_FAIL
+
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST_ID = 0xFE
 STATUS = 0x55
@@ -20,11 +29,6 @@ PING, READ, WRITE, REG_WRITE, ACTION, FACTORY_RESET = 0x01, 0x02, 0x03, 0x04, 0x
 REBOOT, CLEAR = 0x08, 0x10
 SYNC_READ, SYNC_WRITE, FAST_SYNC_READ = 0x82, 0x83, 0x8A
 BULK_READ, BULK_WRITE, FAST_BULK_READ = 0x92, 0x93, 0x9A
-
-#: status error numbers (bits 0-6 of the error byte); bit 7 is the Alert flag
-RESULT_FAIL, INSTRUCTION_ERROR, CRC_ERROR = 0x01, 0x02, 0x03
-DATA_RANGE_ERROR, DATA_LENGTH_ERROR, DATA_LIMIT_ERROR, ACCESS_ERROR = 0x04, 0x05, 0x06, 0x07
-ALERT = 0x80
 
 
 def _crc_table() -> list[int]:

@@ -20,7 +20,8 @@ from typing import Protocol
 from sim2real.errors import BusError, SafetyLimitExceeded, ServoFault
 from sim2real.rig import RigConfig, RigJoint
 from sim2real.servos.control_table import Register
-from sim2real.servos.models import POSITION_MODE, decode_hardware_error, servo_model_by_number
+from sim2real.servos.models import POSITION_MODE, servo_model_by_number
+from sim2real.servos.status import decode_hardware_error
 
 #: the block read_state reads in one sync read: Present Load/Current (126, 2 bytes),
 #: Present Velocity (128, 4) and Present Position (132, 4)

@@ -11,6 +11,7 @@ import enum
 import functools
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from fractions import Fraction
 
 
 class Access(enum.Enum):
@@ -42,6 +43,9 @@ class Register:
         low, high: valid range of the raw value (signed where ``signed``).
         default: factory value (None where the e-Manual gives none).
         signed: whether the raw value is two's complement.
+        scale: what one count is worth in ``si_unit`` (exact: ``Fraction(1, 10)`` for
+            0.1 V), None for items without a physical unit (ids, codes, bit fields).
+        si_unit: the unit ``to_si`` returns, e.g. ``"V"``, ``"rad/s"``, ``"s"``.
     """
 
     name: str
@@ -54,6 +58,8 @@ class Register:
     high: int
     default: int | None = None
     signed: bool = False
+    scale: Fraction | None = None
+    si_unit: str = ""
 
     def in_range(self, value: int) -> bool:
         return self.low <= value <= self.high
@@ -65,6 +71,20 @@ class Register:
     def decode(self, data: bytes) -> int:
         """Little-endian bytes -> raw value."""
         return int.from_bytes(bytes(data[: self.size]), "little", signed=self.signed)
+
+    def to_si(self, raw: int) -> float:
+        """Raw value -> ``si_unit`` (correctly rounded: 111 counts of 0.1 V are 11.1 V)."""
+        scale = self._scale()
+        return int(raw) * scale.numerator / scale.denominator
+
+    def from_si(self, value: float | Fraction) -> int:
+        """A value in ``si_unit`` -> the nearest raw value (not range-checked)."""
+        return round(Fraction(value) / self._scale())
+
+    def _scale(self) -> Fraction:
+        if self.scale is None:
+            raise ValueError(f"{self.name} has no physical unit (its unit: {self.unit!r})")
+        return self.scale
 
 
 @dataclass(frozen=True)

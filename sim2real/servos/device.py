@@ -26,13 +26,17 @@ from __future__ import annotations
 
 from sim2real.servos.control_table import Access, Area
 from sim2real.servos.gains import kp_from_register, kv_from_register
-from sim2real.servos.models import INDIRECT_DATA_BASE, ServoModel
+from sim2real.servos.models import INDIRECT_COUNT, INDIRECT_DATA_BASE, ServoModel
 from sim2real.servos.response import ResponseParams, ServoResponse
-
-OVERLOAD_BIT, OVERHEAT_BIT, VOLTAGE_BIT = 0x20, 0x04, 0x01
-ALERT = 0x80
-#: status error numbers
-DATA_RANGE_ERROR, DATA_LENGTH_ERROR, ACCESS_ERROR = 0x04, 0x05, 0x07
+from sim2real.servos.status import (
+    ACCESS_ERROR,
+    ALERT_BIT,
+    DATA_LENGTH_ERROR,
+    DATA_RANGE_ERROR,
+    OVERHEAT_BIT,
+    OVERLOAD_BIT,
+    error_code,
+)
 
 
 class ServoDevice:
@@ -94,7 +98,7 @@ class ServoDevice:
     @property
     def status_error(self) -> int:
         """The Alert bit, while a hardware error is latched."""
-        return ALERT if self.regs["hardware_error_status"] else 0
+        return ALERT_BIT if self.regs["hardware_error_status"] else 0
 
     def read(self, address: int, size: int) -> bytes:
         """``size`` bytes from ``address``; bytes of no item read 0.
@@ -176,12 +180,15 @@ class ServoDevice:
 
     def write(self, address: int, data: bytes) -> int:
         """Write raw bytes; returns the status error (the Alert bit included)."""
-        if address + len(data) >= INDIRECT_DATA_BASE and address < INDIRECT_DATA_BASE + 28:
+        if (
+            address + len(data) >= INDIRECT_DATA_BASE
+            and address < INDIRECT_DATA_BASE + INDIRECT_COUNT
+        ):
             writes = self._resolve_indirect(address, data)
             if writes is None:
                 return DATA_LENGTH_ERROR | self.status_error
             if len(writes) != 1 or writes[0][0] != address:
-                errors = [self.write(a, d) & 0x7F for a, d in writes]
+                errors = [error_code(self.write(a, d)) for a, d in writes]
                 return (max(errors) if errors else 0) | self.status_error
         error, updates = self.check_write(address, data)
         if error:

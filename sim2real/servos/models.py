@@ -9,7 +9,10 @@ not modelled (yet): nothing in the spider rig uses it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
 
 from sim2real.servos.control_table import Access, Area, ControlTable, Register
 from sim2real.servos.specs import ServoSpec, rpm
@@ -25,14 +28,26 @@ EXTENDED_POSITION_MODE, CURRENT_BASED_POSITION_MODE, PWM_MODE = 4, 5, 16
 INDIRECT_COUNT = 28
 INDIRECT_ADDRESS_BASE, INDIRECT_DATA_BASE = 168, 224
 
-#: Hardware Error Status / Shutdown bits (addresses 70 and 63)
-HARDWARE_ERROR_BITS = {
-    0: "input voltage error",
-    2: "overheating error",
-    3: "motor encoder error",
-    4: "electrical shock error",
-    5: "overload error",
-}
+#: what one count of each unit of the X-series table is worth in SI (``Register.scale``)
+PULSE = Fraction(2.0 * math.pi / 4096)  # rad (a shaft angle: no zero offset, no direction)
+RPM_0229 = Fraction(0.229 * 2.0 * math.pi / 60.0)  # 0.229 rpm in rad/s
+RPM2_214577 = Fraction(214.577 * 2.0 * math.pi / 3600.0)  # 214.577 rev/min^2 in rad/s^2
+DECIVOLT = Fraction(1, 10)  # 0.1 V
+DEGREE_C = Fraction(1)  # 1 degC
+PER_MILLE = Fraction(1, 1000)  # 0.1 % (of the maximum torque) as a fraction
+PWM_UNIT = Fraction(113, 100_000)  # 0.113 % of full duty as a fraction
+MILLISECOND = Fraction(1, 1000)  # s
+WATCHDOG_UNIT = Fraction(20, 1000)  # 20 ms in s
+RETURN_DELAY_UNIT = Fraction(2, 1_000_000)  # 2 us in s
+
+
+def _si(scale: Fraction, unit: str) -> dict[str, Any]:
+    """A Register's keyword arguments for: one count is ``scale`` ``unit``."""
+    return {"scale": scale, "si_unit": unit}
+
+
+_RAD, _RAD_S = _si(PULSE, "rad"), _si(RPM_0229, "rad/s")
+_V, _DEGC, _PWM = _si(DECIVOLT, "V"), _si(DEGREE_C, "degC"), _si(PWM_UNIT, "1")
 
 
 @dataclass(frozen=True)
@@ -64,13 +79,15 @@ def _x_series(
     shutdown: int,
     current_limit: int | None,
     baud_max: int,
+    current_unit_a: float | None = None,
 ) -> ControlTable:
     """The X-series table, with the items that differ between models as arguments.
 
     voltage_limits: (low, high, min default, max default) in 0.1 V.
     velocity_limit: (high, default) in 0.229 rpm. gains: velocity I, velocity P,
     position D, position P defaults. current_limit: None for models without
-    current sensing (XL430), else its maximum (= default).
+    current sensing (XL430), else its maximum (= default); current_unit_a: what one
+    count of current is [A] (the spec's).
     """
     v_low, v_high, v_min_default, v_max_default = voltage_limits
     vel_high, vel_default = velocity_limit
@@ -81,20 +98,39 @@ def _x_series(
         Register("firmware_version", 6, 1, R, EEPROM, "", 0, 255, 46),
         Register("id", 7, 1, RW, EEPROM, "", 0, 252, 1),
         Register("baud_rate", 8, 1, RW, EEPROM, "code", 0, baud_max, 1),
-        Register("return_delay_time", 9, 1, RW, EEPROM, "2 us", 0, 254, 250),
+        Register(
+            "return_delay_time",
+            9,
+            1,
+            RW,
+            EEPROM,
+            "2 us",
+            0,
+            254,
+            250,
+            **_si(RETURN_DELAY_UNIT, "s"),
+        ),
         Register("drive_mode", 10, 1, RW, EEPROM, "bits", 0, 13, 0),
         Register("operating_mode", 11, 1, RW, EEPROM, "code", 0, 16, POSITION_MODE),
         Register("secondary_id", 12, 1, RW, EEPROM, "", 0, 255, 255),
         Register("protocol_type", 13, 1, RW, EEPROM, "", 1, 2, 2),
-        Register("homing_offset", 20, 4, RW, EEPROM, "pulse", -1044479, 1044479, 0, True),
-        Register("moving_threshold", 24, 4, RW, EEPROM, "0.229 rpm", 0, 1023, 10),
-        Register("temperature_limit", 31, 1, RW, EEPROM, "1 degC", 0, 100, temperature_limit),
-        Register("max_voltage_limit", 32, 2, RW, EEPROM, "0.1 V", v_low, v_high, v_max_default),
-        Register("min_voltage_limit", 34, 2, RW, EEPROM, "0.1 V", v_low, v_high, v_min_default),
-        Register("pwm_limit", 36, 2, RW, EEPROM, "0.113 %", 0, 885, 885),
-        Register("velocity_limit", 44, 4, RW, EEPROM, "0.229 rpm", 0, vel_high, vel_default),
-        Register("max_position_limit", 48, 4, RW, EEPROM, "pulse", 0, 4095, 4095),
-        Register("min_position_limit", 52, 4, RW, EEPROM, "pulse", 0, 4095, 0),
+        Register("homing_offset", 20, 4, RW, EEPROM, "pulse", -1044479, 1044479, 0, True, **_RAD),
+        Register("moving_threshold", 24, 4, RW, EEPROM, "0.229 rpm", 0, 1023, 10, **_RAD_S),
+        Register(
+            "temperature_limit", 31, 1, RW, EEPROM, "1 degC", 0, 100, temperature_limit, **_DEGC
+        ),
+        Register(
+            "max_voltage_limit", 32, 2, RW, EEPROM, "0.1 V", v_low, v_high, v_max_default, **_V
+        ),
+        Register(
+            "min_voltage_limit", 34, 2, RW, EEPROM, "0.1 V", v_low, v_high, v_min_default, **_V
+        ),
+        Register("pwm_limit", 36, 2, RW, EEPROM, "0.113 %", 0, 885, 885, **_PWM),
+        Register(
+            "velocity_limit", 44, 4, RW, EEPROM, "0.229 rpm", 0, vel_high, vel_default, **_RAD_S
+        ),
+        Register("max_position_limit", 48, 4, RW, EEPROM, "pulse", 0, 4095, 4095, **_RAD),
+        Register("min_position_limit", 52, 4, RW, EEPROM, "pulse", 0, 4095, 0, **_RAD),
         Register("shutdown", 63, 1, RW, EEPROM, "bits", 0, 255, shutdown),
         Register("torque_enable", 64, 1, RW, RAM, "", 0, 1, 0),
         Register("led", 65, 1, RW, RAM, "", 0, 1, 0),
@@ -108,36 +144,93 @@ def _x_series(
         Register("position_p_gain", 84, 2, RW, RAM, "1/128", 0, 16383, pos_p),
         Register("feedforward_2nd_gain", 88, 2, RW, RAM, "1/4", 0, 16383, 0),
         Register("feedforward_1st_gain", 90, 2, RW, RAM, "1/4", 0, 16383, 0),
-        Register("bus_watchdog", 98, 1, RW, RAM, "20 ms", -1, 127, 0, True),
-        Register("goal_pwm", 100, 2, RW, RAM, "0.113 %", -885, 885, None, True),
-        Register("goal_velocity", 104, 4, RW, RAM, "0.229 rpm", -vel_high, vel_high, 0, True),
-        Register("profile_acceleration", 108, 4, RW, RAM, "214.577 rev/min^2", 0, 32767, 0),
-        Register("profile_velocity", 112, 4, RW, RAM, "0.229 rpm", 0, 32767, 0),
-        Register("goal_position", 116, 4, RW, RAM, "pulse", -1048575, 1048575, None, True),
-        Register("realtime_tick", 120, 2, R, RAM, "1 ms", 0, 32767, 0),
+        Register(
+            "bus_watchdog", 98, 1, RW, RAM, "20 ms", -1, 127, 0, True, **_si(WATCHDOG_UNIT, "s")
+        ),
+        Register("goal_pwm", 100, 2, RW, RAM, "0.113 %", -885, 885, None, True, **_PWM),
+        Register(
+            "goal_velocity", 104, 4, RW, RAM, "0.229 rpm", -vel_high, vel_high, 0, True, **_RAD_S
+        ),
+        Register(
+            "profile_acceleration",
+            108,
+            4,
+            RW,
+            RAM,
+            "214.577 rev/min^2",
+            0,
+            32767,
+            0,
+            **_si(RPM2_214577, "rad/s^2"),
+        ),
+        Register("profile_velocity", 112, 4, RW, RAM, "0.229 rpm", 0, 32767, 0, **_RAD_S),
+        Register("goal_position", 116, 4, RW, RAM, "pulse", -1048575, 1048575, None, True, **_RAD),
+        Register("realtime_tick", 120, 2, R, RAM, "1 ms", 0, 32767, 0, **_si(MILLISECOND, "s")),
         Register("moving", 122, 1, R, RAM, "", 0, 1, 0),
         Register("moving_status", 123, 1, R, RAM, "bits", 0, 255, 0),
-        Register("present_pwm", 124, 2, R, RAM, "0.113 %", -885, 885, 0, True),
-        Register("present_velocity", 128, 4, R, RAM, "0.229 rpm", -(2**31), 2**31 - 1, 0, True),
-        Register("present_position", 132, 4, R, RAM, "pulse", -(2**31), 2**31 - 1, 0, True),
-        Register("velocity_trajectory", 136, 4, R, RAM, "0.229 rpm", -(2**31), 2**31 - 1, 0, True),
-        Register("position_trajectory", 140, 4, R, RAM, "pulse", -(2**31), 2**31 - 1, 0, True),
-        Register("present_input_voltage", 144, 2, R, RAM, "0.1 V", 0, 65535, 0),
-        Register("present_temperature", 146, 1, R, RAM, "1 degC", 0, 255, 0),
+        Register("present_pwm", 124, 2, R, RAM, "0.113 %", -885, 885, 0, True, **_PWM),
+        Register(
+            "present_velocity", 128, 4, R, RAM, "0.229 rpm", -(2**31), 2**31 - 1, 0, True, **_RAD_S
+        ),
+        Register("present_position", 132, 4, R, RAM, "pulse", -(2**31), 2**31 - 1, 0, True, **_RAD),
+        Register(
+            "velocity_trajectory",
+            136,
+            4,
+            R,
+            RAM,
+            "0.229 rpm",
+            -(2**31),
+            2**31 - 1,
+            0,
+            True,
+            **_RAD_S,
+        ),
+        Register(
+            "position_trajectory", 140, 4, R, RAM, "pulse", -(2**31), 2**31 - 1, 0, True, **_RAD
+        ),
+        Register("present_input_voltage", 144, 2, R, RAM, "0.1 V", 0, 65535, 0, **_V),
+        Register("present_temperature", 146, 1, R, RAM, "1 degC", 0, 255, 0, **_DEGC),
     ]
     # Indirect Address n (168 + 2(n-1)) names the byte that Indirect Data n (224 + n-1)
     # reads and writes, so scattered items can be read in one contiguous block
     for n in range(1, INDIRECT_COUNT + 1):
         items.append(
-            Register(f"indirect_address_{n}", 166 + 2 * n, 2, RW, RAM, "address", 64, 251, 223 + n)
+            Register(
+                f"indirect_address_{n}",
+                INDIRECT_ADDRESS_BASE + 2 * (n - 1),
+                2,
+                RW,
+                RAM,
+                "address",
+                64,
+                INDIRECT_DATA_BASE + INDIRECT_COUNT - 1,
+                INDIRECT_DATA_BASE + n - 1,
+            )
         )
-        items.append(Register(f"indirect_data_{n}", 223 + n, 1, RW, RAM, "", 0, 255, 0))
+        data_address = INDIRECT_DATA_BASE + n - 1
+        items.append(Register(f"indirect_data_{n}", data_address, 1, RW, RAM, "", 0, 255, 0))
     if current_limit is None:
-        items.append(Register("present_load", 126, 2, R, RAM, "0.1 %", -1000, 1000, 0, True))
+        items.append(
+            Register(
+                "present_load", 126, 2, R, RAM, "0.1 %", -1000, 1000, 0, True, **_si(PER_MILLE, "1")
+            )
+        )
     else:
+        assert current_unit_a is not None
+        amps = _si(Fraction(current_unit_a), "A")
         items += [
             Register(
-                "current_limit", 38, 2, RW, EEPROM, "current unit", 0, current_limit, current_limit
+                "current_limit",
+                38,
+                2,
+                RW,
+                EEPROM,
+                "current unit",
+                0,
+                current_limit,
+                current_limit,
+                **amps,
             ),
             Register(
                 "goal_current",
@@ -150,50 +243,67 @@ def _x_series(
                 current_limit,
                 0,
                 True,
+                **amps,
             ),
-            Register("present_current", 126, 2, R, RAM, "current unit", -32768, 32767, 0, True),
+            Register(
+                "present_current", 126, 2, R, RAM, "current unit", -32768, 32767, 0, True, **amps
+            ),
         ]
     return ControlTable({r.name: r for r in items})
 
+
+# 1.4 N·m, 57 rpm and 1.3 A at 11.1 V (1.5 N·m, 61 rpm, 1.4 A at 12 V); 6.5-12 V
+_XL430_W250_SPEC = ServoSpec(
+    stall_torque_nm=1.4,
+    no_load_speed_rad_s=rpm(57.0),
+    stall_current_a=1.3,
+    rated_voltage_v=11.1,
+    voltage_range_v=(6.5, 12.0),
+    gear_ratio=258.5,
+    mass_kg=0.0572,
+    rotor_inertia_kg_m2=8e-8,  # estimate -> armature 0.0053 kg·m²
+    friction_nm=0.03,  # estimate, ~2 % of stall
+)
 
 XL430_W250 = ServoModel(
     name="XL430-W250",
     model_number=1060,
     protocol=2.0,
     table=_x_series(1060, 72, (60, 140, 60, 140), (1023, 265), (1000, 100, 4000, 640), 52, None, 7),
-    # 1.4 N·m, 57 rpm and 1.3 A at 11.1 V (1.5 N·m, 61 rpm, 1.4 A at 12 V); 6.5-12 V
-    spec=ServoSpec(
-        stall_torque_nm=1.4,
-        no_load_speed_rad_s=rpm(57.0),
-        stall_current_a=1.3,
-        rated_voltage_v=11.1,
-        voltage_range_v=(6.5, 12.0),
-        gear_ratio=258.5,
-        mass_kg=0.0572,
-        rotor_inertia_kg_m2=8e-8,  # estimate -> armature 0.0053 kg·m²
-        friction_nm=0.03,  # estimate, ~2 % of stall
-    ),
+    spec=_XL430_W250_SPEC,
     operating_modes=(VELOCITY_MODE, POSITION_MODE, EXTENDED_POSITION_MODE, PWM_MODE),
+)
+
+# 4.1 N·m, 46 rpm and 2.3 A at 12 V; 10-14.8 V; 2.69 mA per current unit
+_XM430_W350_SPEC = ServoSpec(
+    stall_torque_nm=4.1,
+    no_load_speed_rad_s=rpm(46.0),
+    stall_current_a=2.3,
+    rated_voltage_v=12.0,
+    voltage_range_v=(10.0, 14.8),
+    gear_ratio=353.5,
+    mass_kg=0.082,
+    current_unit_a=0.00269,
+    rotor_inertia_kg_m2=1e-7,  # estimate (larger motor) -> armature 0.0125 kg·m²
+    friction_nm=0.08,  # estimate, ~2 % of stall
 )
 
 XM430_W350 = ServoModel(
     name="XM430-W350",
     model_number=1020,
     protocol=2.0,
-    table=_x_series(1020, 80, (95, 160, 95, 160), (1023, 350), (1920, 100, 0, 800), 52, 1193, 7),
-    # 4.1 N·m, 46 rpm and 2.3 A at 12 V; 10-14.8 V; 2.69 mA per current unit
-    spec=ServoSpec(
-        stall_torque_nm=4.1,
-        no_load_speed_rad_s=rpm(46.0),
-        stall_current_a=2.3,
-        rated_voltage_v=12.0,
-        voltage_range_v=(10.0, 14.8),
-        gear_ratio=353.5,
-        mass_kg=0.082,
-        current_unit_a=0.00269,
-        rotor_inertia_kg_m2=1e-7,  # estimate (larger motor) -> armature 0.0125 kg·m²
-        friction_nm=0.08,  # estimate, ~2 % of stall
+    table=_x_series(
+        1020,
+        80,
+        (95, 160, 95, 160),
+        (1023, 350),
+        (1920, 100, 0, 800),
+        52,
+        1193,
+        7,
+        current_unit_a=_XM430_W350_SPEC.current_unit_a,
     ),
+    spec=_XM430_W350_SPEC,
     operating_modes=(
         CURRENT_MODE,
         VELOCITY_MODE,
@@ -204,24 +314,36 @@ XM430_W350 = ServoModel(
     ),
 )
 
+# 0.52 N·m, 103 rpm and 1.47 A at 5 V; 3.7-6 V; 1 mA per current unit
+_XL330_M288_SPEC = ServoSpec(
+    stall_torque_nm=0.52,
+    no_load_speed_rad_s=rpm(103.0),
+    stall_current_a=1.47,
+    rated_voltage_v=5.0,
+    voltage_range_v=(3.7, 6.0),
+    gear_ratio=288.35,
+    mass_kg=0.018,
+    current_unit_a=0.001,
+    rotor_inertia_kg_m2=2e-8,  # estimate (small motor) -> armature 0.0017 kg·m²
+    friction_nm=0.01,  # estimate, ~2 % of stall
+)
+
 XL330_M288 = ServoModel(
     name="XL330-M288",
     model_number=1200,
     protocol=2.0,
-    table=_x_series(1200, 70, (31, 70, 35, 70), (2047, 445), (1600, 180, 0, 400), 53, 1750, 6),
-    # 0.52 N·m, 103 rpm and 1.47 A at 5 V; 3.7-6 V; 1 mA per current unit
-    spec=ServoSpec(
-        stall_torque_nm=0.52,
-        no_load_speed_rad_s=rpm(103.0),
-        stall_current_a=1.47,
-        rated_voltage_v=5.0,
-        voltage_range_v=(3.7, 6.0),
-        gear_ratio=288.35,
-        mass_kg=0.018,
-        current_unit_a=0.001,
-        rotor_inertia_kg_m2=2e-8,  # estimate (small motor) -> armature 0.0017 kg·m²
-        friction_nm=0.01,  # estimate, ~2 % of stall
+    table=_x_series(
+        1200,
+        70,
+        (31, 70, 35, 70),
+        (2047, 445),
+        (1600, 180, 0, 400),
+        53,
+        1750,
+        6,
+        current_unit_a=_XL330_M288_SPEC.current_unit_a,
     ),
+    spec=_XL330_M288_SPEC,
     operating_modes=(
         CURRENT_MODE,
         VELOCITY_MODE,
@@ -263,11 +385,6 @@ def servo_model_by_number(model_number: int) -> ServoModel | None:
         if model.model_number == model_number:
             return model
     return None
-
-
-def decode_hardware_error(bits: int) -> list[str]:
-    """Names of the errors set in a Hardware Error Status byte."""
-    return [name for bit, name in HARDWARE_ERROR_BITS.items() if bits & (1 << bit)]
 
 
 def baud_code(baud: int) -> int:
