@@ -135,17 +135,13 @@ def bench_model(
 
 def bench_bus(seconds: float = 3.0) -> dict[str, Any]:
     """The deploy cycle through dynamixel_sdk on the virtual chain, with wire timing."""
-    from sim2real.emulator.process import EmulatorProcess
+    from sim2real.connect import EmulatorOptions, open_bus
     from sim2real.hal.bus_bench import bus_limit_hz, measure_cycles
-    from sim2real.hal.dynamixel import DynamixelBus
     from sim2real.rig import default_rig_path, load_rig
 
     rig = load_rig(default_rig_path())
-    emulator = EmulatorProcess(rig.path, wire_timing=True).start()
-    try:
-        report = measure_cycles(DynamixelBus(rig=rig, port_name=emulator.path), rig, 0.0, seconds)
-    finally:
-        emulator.stop()
+    with open_bus(rig, emulator=EmulatorOptions(wire_timing=True)) as bus:
+        report = measure_cycles(bus, rig, 0.0, seconds)
     limit = bus_limit_hz(rig)
     return {
         **report,

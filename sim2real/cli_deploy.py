@@ -89,6 +89,7 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_deploy(args: argparse.Namespace) -> int:
+    from sim2real.connect import EmulatorOptions, open_bus
     from sim2real.deploy.loop import DeployLoop
     from sim2real.deploy.telemetry import TelemetryWriter
     from sim2real.policy.onnx_policy import OnnxPolicy
@@ -105,34 +106,17 @@ def run_deploy(args: argparse.Namespace) -> int:
     rig = load_rig(args.rig or default_rig_path())
     policy = OnnxPolicy(args.policy)
     telemetry = TelemetryWriter(args.log, policy.joint_names)
-    emulator = None
-    if args.emulator:
-        from sim2real.emulator.process import EmulatorProcess
-
-        extra = [] if args.servo_params is None else ["--servo-params", str(args.servo_params)]
-        emulator = EmulatorProcess(rig.path, physics=args.physics, extra=extra).start()
-    try:
-        if args.mock:
-            from sim2real.hal.mock import MockBus
-
-            bus = MockBus(rig=rig)
-        else:
-            from sim2real.hal.dynamixel import DynamixelBus
-
-            bus = DynamixelBus(rig=rig, port_name=emulator.path if emulator else args.port)
-        with bus:
-            loop = DeployLoop(bus, policy, rig, seconds=args.seconds, telemetry=telemetry)
-            report = loop.run()
-    finally:
-        if emulator is not None:
-            final = emulator.stop()
-            if args.physics:
-                keys = ("distance_m", "lateral_m", "upright", "physics_lag_s", "servo_params")
-                report_extra = {k: final.get(k) for k in keys}
-            else:
-                report_extra = {}
-    if emulator is not None:
-        report.extra.update(report_extra)
+    chain = (
+        EmulatorOptions(physics=args.physics, servo_params=args.servo_params)
+        if args.emulator
+        else None
+    )
+    with open_bus(rig, mock=args.mock, emulator=chain, port=args.port) as bus:
+        loop = DeployLoop(bus, policy, rig, seconds=args.seconds, telemetry=telemetry)
+        report = loop.run()
+    if chain is not None and args.physics:
+        keys = ("distance_m", "lateral_m", "upright", "physics_lag_s", "servo_params")
+        report.extra.update({k: chain.summary.get(k) for k in keys})
     summary = report.summary()
     if args.json:
         print(json.dumps(summary))

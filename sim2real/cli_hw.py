@@ -11,17 +11,27 @@ Torque is turned off in ``finally`` by every command that may have turned it on.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from sim2real.errors import BusError, ConfigError
-from sim2real.hal.bus import RegisterBus, ServoHealth, describe
-from sim2real.rig import RigConfig, bare_rig, default_rig_path, load_rig, rig_to_toml
-from sim2real.servos.models import BAUD_RATES, XL430_W250, servo_model_by_number
-from sim2real.servos.status import decode_hardware_error
+from sim2real.connect import EmulatorOptions, open_bus
+from sim2real.errors import ConfigError
+from sim2real.hal.health import ServoCheck, check_servos
+from sim2real.hal.mock import MockFaults
+from sim2real.hal.provisioning import (
+    change_id,
+    read_zero_offsets,
+    reboot_servo,
+    torque_off_verified,
+)
+from sim2real.hal.types import ServoBus, ServoHealth, describe
+from sim2real.rig import MAX_ID, RigConfig, bare_rig, default_rig_path, load_rig, rig_to_toml
+from sim2real.servos.models import BAUD_RATES
 
 FAULT_HELP = (
     "with --mock: inject a fault, KIND:ID with KIND missing, overload, timeout, or "
@@ -194,25 +204,22 @@ def add_hw_parser(sub: argparse._SubParsersAction) -> None:
 # --- buses ---------------------------------------------------------------------------
 
 
-def _parse_faults(specs: list[str], rig: RigConfig) -> dict[str, Any]:
-    faults: dict[str, Any] = {
-        "missing_ids": set(),
-        "wrong_models": {},
-        "overload": [],
-        "timeout": [],
-    }
+def _parse_faults(specs: list[str], rig: RigConfig) -> MockFaults:
+    missing: set[int] = set()
+    wrong_models: dict[int, str] = {}
+    injected: dict[str, list[int]] = {"overload": [], "timeout": []}
     for spec in specs:
         kind, _, rest = spec.partition(":")
         try:
             if kind == "model":
                 servo_id, _, name = rest.partition("=")
-                faults["wrong_models"][int(servo_id)] = name
+                wrong_models[int(servo_id)] = name
             elif kind in ("missing", "overload", "timeout"):
                 servo_id = int(rest)
                 if kind == "missing":
-                    faults["missing_ids"].add(servo_id)
+                    missing.add(servo_id)
                 else:
-                    faults[kind].append(servo_id)
+                    injected[kind].append(servo_id)
             else:
                 raise ValueError(kind)
         except ValueError as exc:
@@ -223,28 +230,31 @@ def _parse_faults(specs: list[str], rig: RigConfig) -> dict[str, Any]:
         ids = [int(rest.partition("=")[0])]
         if rig.joints and ids[0] not in rig.ids:
             raise ConfigError(f"--mock-fault {spec!r}: id {ids[0]} is not in {rig.path}")
-    return faults
+    return MockFaults(
+        missing_ids=frozenset(missing),
+        wrong_models=wrong_models,
+        overload_ids=tuple(injected["overload"]),
+        timeout_ids=tuple(injected["timeout"]),
+    )
 
 
-def make_bus(args: argparse.Namespace, rig: RigConfig, baud: int | None = None) -> RegisterBus:
-    """A MockBus (``--mock``) or a DynamixelBus on ``--port``/the rig's port."""
-    if args.mock:
-        from sim2real.hal.mock import MockBus
-
-        faults = _parse_faults(args.mock_fault, rig)
-        bus = MockBus(
-            rig=rig, missing_ids=faults["missing_ids"], wrong_models=faults["wrong_models"]
-        )
-        for servo_id in faults["overload"]:
-            bus.inject_overload(servo_id)
-        for servo_id in faults["timeout"]:
-            bus.inject_timeouts(servo_id, 50)
-        return bus
-    if args.mock_fault:
+def open_hw_bus(
+    args: argparse.Namespace,
+    rig: RigConfig,
+    baud: int | None = None,
+    emulator: EmulatorOptions | None = None,
+) -> contextlib.AbstractContextManager[ServoBus]:
+    """``open_bus`` for ``--mock``/``--mock-fault``/``--port``/``--baud`` (or ``emulator``)."""
+    if args.mock_fault and not args.mock:
         raise ConfigError("--mock-fault needs --mock")
-    from sim2real.hal.dynamixel import DynamixelBus
-
-    return DynamixelBus(rig=rig, port_name=args.port, baud=baud or args.baud)
+    return open_bus(
+        rig,
+        mock=args.mock,
+        mock_faults=_parse_faults(args.mock_fault, rig) if args.mock else None,
+        emulator=emulator,
+        port=args.port,
+        baud=baud or args.baud,
+    )
 
 
 def _rig(args: argparse.Namespace) -> RigConfig:
@@ -262,7 +272,7 @@ def cmd_scan(args: argparse.Namespace) -> int:
     bauds = sorted(BAUD_RATES.values()) if args.all_bauds else [args.baud or rig.baud]
     found = []
     for baud in bauds:
-        with make_bus(args, rig, baud) as bus:
+        with open_hw_bus(args, rig, baud) as bus:
             for info in bus.scan():
                 found.append(
                     {
@@ -285,71 +295,26 @@ def cmd_scan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_one(bus: RegisterBus, rig: RigConfig, joint_name: str) -> dict[str, Any]:
-    joint = rig.joint(joint_name)
-    row: dict[str, Any] = {
-        "joint": joint.name,
-        "id": joint.servo_id,
-        "model": None,
-        "present": False,
-        "voltage_v": None,
-        "temperature_c": None,
-        "hardware_error": None,
-        "ok": False,
-        "problems": [],
+def _check_row(check: ServoCheck) -> dict[str, Any]:
+    """One servo of ``hw check --json``."""
+    health = check.health
+    return {
+        "joint": check.joint,
+        "id": check.servo_id,
+        "model": check.model,
+        "present": check.present,
+        "voltage_v": health.voltage_v if health else None,
+        "temperature_c": health.temperature_c if health else None,
+        "hardware_error": health.hardware_error if health else None,
+        "ok": check.ok,
+        "problems": list(check.problems),
     }
-    info = bus.ping(joint.name)
-    if info is None:
-        row["problems"].append("no answer: check its cable, power and id")
-        return row
-    row["present"] = True
-    row["model"] = info.model_name
-    if info.model_number != joint.model.model_number:
-        row["problems"].append(f"is a {info.model_name}, the rig expects {joint.model.name}")
-    table = (servo_model_by_number(info.model_number) or joint.model).table
-
-    def read(name: str) -> int:
-        return bus.peek(joint.servo_id, table[name])
-
-    try:
-        health = ServoHealth(
-            joint.name,
-            joint.servo_id,
-            read("present_input_voltage") / 10.0,
-            float(read("present_temperature")),
-            read("hardware_error_status"),
-        )
-    except BusError as exc:
-        row["problems"].append(str(exc))
-        return row
-    limits = rig.health
-    row.update(
-        voltage_v=health.voltage_v,
-        temperature_c=health.temperature_c,
-        hardware_error=health.hardware_error,
-    )
-    if health.hardware_error:
-        row["problems"].append(
-            ", ".join(decode_hardware_error(health.hardware_error))
-            + ": torque is off until `sim2real hw reboot`"
-        )
-    if not limits.min_voltage_v <= health.voltage_v <= limits.max_voltage_v:
-        row["problems"].append(
-            f"supply {health.voltage_v:.1f} V outside "
-            f"[{limits.min_voltage_v}, {limits.max_voltage_v}] V"
-        )
-    if health.temperature_c > limits.max_temperature_c:
-        row["problems"].append(
-            f"{health.temperature_c:.0f} degC above {limits.max_temperature_c} degC"
-        )
-    row["ok"] = not row["problems"]
-    return row
 
 
 def cmd_check(args: argparse.Namespace) -> int:
     rig = _rig(args)
-    with make_bus(args, rig) as bus:
-        rows = [_check_one(bus, rig, name) for name in rig.joint_names]
+    with open_hw_bus(args, rig) as bus:
+        rows = [_check_row(check) for check in check_servos(bus)]
     ok = all(r["ok"] for r in rows)
     if args.json:
         print(json.dumps({"ok": ok, "rig": str(rig.path), "servos": rows}))
@@ -381,7 +346,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     rig = _rig(args)
     if args.out.exists() and not args.force:
         raise ConfigError(f"-o {args.out}: exists; pick another file or pass --force")
-    with make_bus(args, rig) as bus:
+    with open_hw_bus(args, rig) as bus:
         try:
             bus.set_torque(False)
             if not args.yes:
@@ -389,10 +354,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                     "Torque is off. Put the rig in its neutral stance (all joints at 0: legs "
                     "straight out, feet on the ground), then press Enter... "
                 )
-            zeros = {j.name: bus.read_register(j, "present_position") for j in rig.joints}
+            readings = read_zero_offsets(bus)
         finally:
             bus.set_torque(False)
-    new = rig.with_zero_ticks(zeros)
+    new = rig.with_zero_ticks({r.joint: r.new_ticks for r in readings})
     text = rig_to_toml(new)
     tmp = args.out.with_name(f".{args.out.name}.tmp")
     tmp.write_text(text)
@@ -403,43 +368,30 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise ConfigError(f"calibration rejected: {exc}") from exc
     tmp.replace(args.out)
     print(f"{'joint':<10s} {'id':>3s} {'old zero':>9s} {'new zero':>9s} {'change':>9s}")
-    for joint in rig.joints:
-        old, new_zero = joint.calibration.zero_ticks, zeros[joint.name]
-        change = (new_zero - old) * joint.calibration.rad_per_tick * 57.29578
-        print(f"{joint.name:<10s} {joint.servo_id:3d} {old:9d} {new_zero:9d} {change:8.1f}°")
+    for r in readings:
+        change = math.degrees(r.change_rad)
+        print(f"{r.joint:<10s} {r.servo_id:3d} {r.old_ticks:9d} {r.new_ticks:9d} {change:8.1f}°")
     print(f"wrote {args.out}")
     return 0
 
 
 def cmd_set_id(args: argparse.Namespace) -> int:
-    if not 0 <= args.to_id <= 252:
-        raise ConfigError(f"--to {args.to_id}: Dynamixel ids are 0..252")
+    if not 0 <= args.to_id <= MAX_ID:
+        raise ConfigError(f"--to {args.to_id}: Dynamixel ids are 0..{MAX_ID}")
     rig = (
         load_rig(default_rig_path())
         if args.mock
         else bare_rig(args.port or "/dev/ttyUSB0", args.baud or 1_000_000)
     )
-    table = XL430_W250.table  # ID and Torque Enable sit at the same addresses on every X servo
-    with make_bus(args, rig) as bus:
-        if not bus.answers(args.from_id):
-            raise BusError(f"servo id {args.from_id} does not answer; run `sim2real hw scan`")
-        if bus.answers(args.to_id):
-            raise ConfigError(f"--to {args.to_id}: a servo with that id is already on the bus")
-        for name, value in (("torque_enable", 0), ("id", args.to_id)):  # ID is in EEPROM
-            error = bus.poke(args.from_id, table[name], value)
-            if error & 0x7F:
-                raise BusError(
-                    f"servo id {args.from_id}: writing {name} refused (status 0x{error:02x})"
-                )
-        if not bus.answers(args.to_id):
-            raise BusError(f"servo id {args.to_id} does not answer after the change")
+    with open_hw_bus(args, rig) as bus:
+        change_id(bus, args.from_id, args.to_id)
     print(f"servo id {args.from_id} is now id {args.to_id}")
     return 0
 
 
 def cmd_configure(args: argparse.Namespace) -> int:
     rig = _rig(args)
-    with make_bus(args, rig) as bus:
+    with open_hw_bus(args, rig) as bus:
         try:
             bus.configure()
         finally:
@@ -460,7 +412,7 @@ def cmd_monitor(args: argparse.Namespace) -> int:
     started = time.monotonic()
     health: dict[str, ServoHealth] = {}
     last_health = -1e9
-    with make_bus(args, rig) as bus:
+    with open_hw_bus(args, rig) as bus:
         try:
             while args.seconds is None or time.monotonic() - started < args.seconds:
                 state = bus.read_state()
@@ -475,8 +427,8 @@ def cmd_monitor(args: argparse.Namespace) -> int:
                     h = health.get(joint.name)
                     lines.append(
                         f"{joint.name:<10s} {joint.servo_id:3d} "
-                        f"{state.position[joint.name] * 57.29578:8.1f} "
-                        f"{state.velocity[joint.name] * 57.29578:9.1f} "
+                        f"{math.degrees(state.position[joint.name]):8.1f} "
+                        f"{math.degrees(state.velocity[joint.name]):9.1f} "
                         f"{state.load[joint.name] * 100:7.1f} "
                         f"{h.voltage_v if h else float('nan'):5.1f} "
                         f"{h.temperature_c if h else float('nan'):5.0f}  "
@@ -495,21 +447,17 @@ def cmd_monitor(args: argparse.Namespace) -> int:
 
 def cmd_torque_off(args: argparse.Namespace) -> int:
     rig = _rig(args)
-    with make_bus(args, rig) as bus:
-        bus.set_torque(False)
-        still_on = [j for j in rig.joints if bus.read_register(j, "torque_enable")]
-    if still_on:
-        raise BusError("torque still on: " + ", ".join(describe(j, j.servo_id) for j in still_on))
+    with open_hw_bus(args, rig) as bus:
+        torque_off_verified(bus)
     print(f"torque off on all {len(rig.joints)} servos")
     return 0
 
 
 def cmd_reboot(args: argparse.Namespace) -> int:
     rig = _rig(args)
-    with make_bus(args, rig) as bus:
-        bus.reboot(args.joint)
-        joint = rig.joint(args.joint)
-        errors = bus.read_register(joint, "hardware_error_status")
+    with open_hw_bus(args, rig) as bus:
+        errors = reboot_servo(bus, args.joint)
+    joint = rig.joint(args.joint)
     print(f"rebooted {describe(joint, joint.servo_id)}; hardware error status now 0x{errors:02x}")
     return 0
 
@@ -570,20 +518,14 @@ def cmd_emulate(args: argparse.Namespace) -> int:
 
 
 def cmd_bus_bench(args: argparse.Namespace) -> int:
-    from sim2real.emulator.process import EmulatorProcess
     from sim2real.hal.bus_bench import bus_limit_hz, measure_cycles
 
     rig = _rig(args)
-    emulator = None
-    if args.emulator:
-        emulator = EmulatorProcess(rig.path, wire_timing=args.wire_timing).start()
-        args.port = emulator.path
-    try:
-        report = measure_cycles(make_bus(args, rig), rig, args.rate, args.seconds)
-    finally:
-        if emulator is not None:
-            emulator.stop()
-    report["target"] = "emulator" if emulator else ("mock" if args.mock else args.port or rig.port)
+    chain = EmulatorOptions(wire_timing=args.wire_timing) if args.emulator else None
+    with open_hw_bus(args, rig, emulator=chain) as bus:
+        report = measure_cycles(bus, rig, args.rate, args.seconds)
+    target = "mock" if args.mock else args.port or rig.port
+    report["target"] = "emulator" if args.emulator else target
     report["bus_limit_hz"] = bus_limit_hz(rig)
     if args.json:
         print(json.dumps(report))

@@ -43,7 +43,8 @@ import numpy as np
 from sim2real.deploy.safety import SafetyFilter, ramp
 from sim2real.deploy.telemetry import TelemetryWriter
 from sim2real.errors import BusError, PolicyMismatchError, SafetyLimitExceeded, ServoFault
-from sim2real.hal.bus import RegisterBus, ServoHealth, describe
+from sim2real.hal.health import preflight
+from sim2real.hal.types import ServoBus, ServoHealth
 from sim2real.policy.onnx_policy import OnnxPolicy
 from sim2real.rig import RigConfig
 
@@ -105,7 +106,7 @@ class DeployLoop:
 
     def __init__(
         self,
-        bus: RegisterBus,
+        bus: ServoBus,
         policy: OnnxPolicy,
         rig: RigConfig,
         seconds: float | None = 10.0,
@@ -160,27 +161,13 @@ class DeployLoop:
         return out
 
     def preflight(self) -> None:
-        """Every servo present, the right model, no hardware error; else BusError/ServoFault."""
-        problems = []
-        for joint in self.rig.joints:
-            info = self.bus.ping(joint.name)
-            if info is None:
-                problems.append(f"{describe(joint, joint.servo_id)} does not answer")
-            elif info.model_number != joint.model.model_number:
-                problems.append(
-                    f"{describe(joint, joint.servo_id)} is a {info.model_name}, the rig expects "
-                    f"{joint.model.name}"
-                )
-        if problems:
-            raise BusError(
-                "pre-flight check failed: "
-                + "; ".join(problems)
-                + ". Run `sim2real hw check` for details."
-            )
-        fault = self.bus.fault_from_errors(self.bus.read_errors())
-        if fault is not None:
-            raise fault
-        self._read_health(force=True)
+        """Every servo present, the right model, no hardware error; else BusError/ServoFault.
+
+        The check is ``sim2real.hal.health.preflight``, the one ``hw check`` is built on;
+        the health it reads is the run's first.
+        """
+        now = self.clock()
+        self._take_health(preflight(self.bus), now)
 
     # --- the run ----------------------------------------------------------------------
 
@@ -234,16 +221,19 @@ class DeployLoop:
         if fault is not None:
             raise fault
 
-    def _read_health(self, force: bool = False) -> None:
+    def _read_health(self) -> None:
         now = self.clock()
-        if force or now - self._last_health >= self.rig.safety.health_period_s:
-            self._health = self.bus.read_health()
-            self._last_health = now
-            temps = [h.temperature_c for h in self._health]
-            if temps:
-                self.report.max_temperature_c = float(
-                    np.nanmax([self.report.max_temperature_c, *temps])
-                )
+        if now - self._last_health >= self.rig.safety.health_period_s:
+            self._take_health(self.bus.read_health(), now)
+
+    def _take_health(self, health: list[ServoHealth], now: float) -> None:
+        self._health = health
+        self._last_health = now
+        temps = [h.temperature_c for h in self._health]
+        if temps:
+            self.report.max_temperature_c = float(
+                np.nanmax([self.report.max_temperature_c, *temps])
+            )
 
     def _control(self) -> None:
         observers = self._observers()

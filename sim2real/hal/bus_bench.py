@@ -19,15 +19,17 @@ import time
 from typing import Any
 
 from sim2real.errors import BusError
-from sim2real.hal.bus import RegisterBus
+from sim2real.hal.types import ServoBus
 from sim2real.rig import RigConfig
+from sim2real.servos.models import XL430_W250
+from sim2real.servos.state_block import INDIRECT_STATE
 
-#: bytes of Goal Position per servo in the sync write
-GOAL_BYTES = 4
+#: bytes of Goal Position per servo in the sync write (4)
+GOAL_BYTES = XL430_W250.table["goal_position"].size
 #: bytes of state per servo in the sync read, through the indirect block: Hardware
 #: Error Status 1 + Present Current 2 + Present Velocity 4 + Present Position 4 + Bus
-#: Watchdog 1
-STATE_BYTES = 12
+#: Watchdog 1 (12)
+STATE_BYTES = len(INDIRECT_STATE)
 
 
 def cycle_bytes(n_servos: int, goal_bytes: int = GOAL_BYTES, state_bytes: int = STATE_BYTES) -> int:
@@ -45,8 +47,9 @@ def bus_limit_hz(rig: RigConfig) -> float:
     return 1.0 / seconds
 
 
-def measure_cycles(bus: RegisterBus, rig: RigConfig, rate: float, seconds: float) -> dict[str, Any]:
-    """Write every goal and read every state, ``rate`` times a second, for ``seconds``.
+def measure_cycles(bus: ServoBus, rig: RigConfig, rate: float, seconds: float) -> dict[str, Any]:
+    """Write every goal and read every state of an open ``bus``, ``rate`` times a second,
+    for ``seconds``.
 
     A ``rate`` of 0 runs the cycles back to back (the bus's own top speed).
     """
@@ -54,25 +57,24 @@ def measure_cycles(bus: RegisterBus, rig: RigConfig, rate: float, seconds: float
     targets = {name: 0.0 for name in rig.joint_names}
     durations, late = [], 0
     failures = 0
-    with bus:
-        start = time.monotonic()
-        k = 0
-        while time.monotonic() - start < seconds:
-            began = time.monotonic()
-            try:
-                bus.write_targets(targets)
-                bus.read_state()
-            except BusError:
-                failures += 1
-            durations.append(time.monotonic() - began)
-            k += 1
-            if period:
-                delay = start + k * period - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
-                else:
-                    late += 1
-        elapsed = time.monotonic() - start
+    start = time.monotonic()
+    k = 0
+    while time.monotonic() - start < seconds:
+        began = time.monotonic()
+        try:
+            bus.write_targets(targets)
+            bus.read_state()
+        except BusError:
+            failures += 1
+        durations.append(time.monotonic() - began)
+        k += 1
+        if period:
+            delay = start + k * period - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                late += 1
+    elapsed = time.monotonic() - start
     ordered = sorted(durations)
     return {
         "cycles": k,

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from sim2real.errors import BusError
-from sim2real.hal.bus import RegisterBus, TransferError
+from sim2real.hal.register_bus import RegisterBus
+from sim2real.hal.types import TransferError
 
 #: before a retry: the line must be silent this long [s], waiting at most DRAIN_MAX_S
 DRAIN_QUIET_S, DRAIN_MAX_S = 0.003, 0.05

@@ -19,10 +19,12 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-from sim2real.hal.bus import RegisterBus, TransferError
-from sim2real.rig import RigJoint
-from sim2real.servos.device import OVERLOAD_BIT, ServoDevice
+from sim2real.hal.register_bus import RegisterBus
+from sim2real.hal.types import TransferError
+from sim2real.rig import RigConfig, RigJoint
+from sim2real.servos.device import ServoDevice
 from sim2real.servos.models import servo_model
+from sim2real.servos.status import OVERLOAD_BIT
 
 
 class ManualClock:
@@ -40,6 +42,24 @@ class ManualClock:
 
 class MockServo(ServoDevice):
     """One simulated servo: the shared firmware model, used in process."""
+
+
+@dataclass(frozen=True)
+class MockFaults:
+    """Faults a MockBus starts with (``sim2real hw --mock-fault``).
+
+    Attributes:
+        missing_ids: servos that never answer.
+        wrong_models: id -> the model name that servo really is.
+        overload_ids: servos that start with an overload latched (torque off until reboot).
+        timeout_ids: servos whose next ``timeout_count`` transfers get no answer.
+    """
+
+    missing_ids: frozenset[int] = frozenset()
+    wrong_models: Mapping[int, str] = field(default_factory=dict)
+    overload_ids: tuple[int, ...] = ()
+    timeout_ids: tuple[int, ...] = ()
+    timeout_count: int = 50
 
 
 @dataclass
@@ -69,6 +89,23 @@ class MockBus(RegisterBus):
             self.servos[joint.servo_id] = MockServo(
                 joint.servo_id, model, self.rig.supply_voltage_v, ticks
             )
+
+    @classmethod
+    def with_faults(
+        cls, rig: RigConfig, faults: MockFaults, clock: Callable[[], float] = time.monotonic
+    ) -> MockBus:
+        """A MockBus on ``rig`` with ``faults`` injected."""
+        bus = cls(
+            rig=rig,
+            clock=clock,
+            missing_ids=set(faults.missing_ids),
+            wrong_models=dict(faults.wrong_models),
+        )
+        for servo_id in faults.overload_ids:
+            bus.inject_overload(servo_id)
+        for servo_id in faults.timeout_ids:
+            bus.inject_timeouts(servo_id, faults.timeout_count)
+        return bus
 
     # --- fault injection --------------------------------------------------------------
 

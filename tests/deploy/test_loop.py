@@ -15,6 +15,7 @@ from sim2real.deploy.telemetry import TelemetryWriter
 from sim2real.errors import PolicyMismatchError
 from sim2real.hal.mock import ManualClock, MockBus
 from sim2real.policy.onnx_policy import OnnxPolicy
+from tests.hal.protocol_only import ProtocolOnly
 
 
 class Timeline:
@@ -54,7 +55,10 @@ class FakePolicy:
 
 
 def _run(rig, policy, seconds=1.0, timeline=None, log=None, bus_events=(), **bus_kwargs):
-    """Deploy ``policy`` on mock servos; ``bus_events``: (t, action(bus)) at clock time t."""
+    """Deploy ``policy`` on mock servos; ``bus_events``: (t, action(bus)) at clock time t.
+
+    The loop sees the bus through the ServoBus protocol only.
+    """
     timeline = timeline or Timeline()
     bus = MockBus(rig=rig, clock=timeline.clock, **bus_kwargs)
     for t, action in bus_events:
@@ -62,7 +66,7 @@ def _run(rig, policy, seconds=1.0, timeline=None, log=None, bus_events=(), **bus
     telemetry = TelemetryWriter(log, policy.joint_names)
     with bus:
         loop = DeployLoop(
-            bus,
+            ProtocolOnly(bus),
             policy,
             rig,
             seconds=seconds,
@@ -127,7 +131,7 @@ def test_overload_stops_within_one_cycle_and_names_the_servo(rig, onnx_path, tmp
     policy = OnnxPolicy(onnx_path)
     bus = MockBus(rig=rig, clock=timeline.clock)
     loop = DeployLoop(
-        bus,
+        ProtocolOnly(bus),
         policy,
         rig,
         seconds=5.0,

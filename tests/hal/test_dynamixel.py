@@ -9,6 +9,7 @@ import pytest
 from sim2real.emulator import protocol as p
 from sim2real.errors import BusError, SafetyLimitExceeded, ServoFault
 from sim2real.hal.dynamixel import DynamixelBus
+from sim2real.servos.models import XL430_W250
 from tests.hal.fake_port import FakeChain, FakePort
 
 
@@ -101,7 +102,7 @@ def test_alert_bit_becomes_a_servo_fault_with_decoded_bits(wire, rig) -> None:
     bus, _, chain = wire
     chain.servos[3].trip(0x20)  # overload
     with pytest.raises(ServoFault, match=r"servo id 3 \(L2_yaw\): overload error") as exc:
-        bus.read_register(rig.joint("L2_yaw"), "present_temperature")
+        bus.read_register("L2_yaw", XL430_W250.table["present_temperature"])
     assert exc.value.servo_id == 3 and exc.value.error_bits == 0x20
     health = bus.read_health()
     assert [h.errors for h in health if h.hardware_error] == [["overload error"]]
@@ -128,7 +129,7 @@ def test_refused_write_names_servo_and_reason(wire, rig) -> None:
     bus, _, chain = wire
     chain.servos[1].regs["torque_enable"] = 1
     with pytest.raises(BusError, match=r"servo id 1 \(L1_yaw\).*access error"):
-        bus.write_register(rig.joint("L1_yaw"), "operating_mode", 3)
+        bus.write_register("L1_yaw", XL430_W250.table["operating_mode"], 3)
 
 
 def test_scan_finds_every_servo_with_model_and_firmware(wire) -> None:

@@ -8,6 +8,7 @@ import pytest
 
 from sim2real.errors import BusError, ServoFault
 from sim2real.hal.mock import MockBus, joint_angle
+from sim2real.servos.models import XL430_W250
 
 TICK = 2 * math.pi / 4096
 
@@ -93,7 +94,7 @@ def test_overload_from_a_blocked_joint_turns_torque_off_until_reboot(mock_bus, c
 def test_injected_overload(mock_bus) -> None:
     mock_bus.inject_overload(9)
     with pytest.raises(ServoFault, match=r"servo id 9 \(R1_yaw\)"):
-        mock_bus.read_register(mock_bus.rig.joint("R1_yaw"), "present_position")
+        mock_bus.read_register("R1_yaw", XL430_W250.table["present_position"])
 
 
 def test_missing_servo_is_named(rig, clock) -> None:

@@ -1,143 +1,34 @@
-"""The ServoBus interface (SI units, keyed by joint name) and the register logic shared
-by its backends.
+"""RegisterBus: every ServoBus method on a handful of raw, id-and-bytes transfers.
 
-``RegisterBus`` implements every ServoBus method on a handful of raw, id-and-bytes
-transfers (``_raw_*``) that a backend provides: ``DynamixelBus`` through
-dynamixel_sdk, ``MockBus`` in process. Conversions between radians and ticks go
-through the rig's ``JointCalibration`` only; transfers are retried a bounded
-number of times; a failure names the servo (id and joint) and says what to check;
-an Alert bit is turned into a ``ServoFault`` with the decoded Hardware Error Status.
+A backend provides the ``_raw_*`` transfers: ``DynamixelBus`` through dynamixel_sdk,
+``MockBus`` in process. What the reads bring becomes SI in ``hal/readings.py``
+(radians and ticks through the rig's ``JointCalibration`` only, other counts through
+each ``Register``'s scale). Transfers are retried a bounded number of times; a
+failure names the servo (id and joint) and says what to check; an Alert bit is
+turned into a ``ServoFault`` with the decoded Hardware Error Status. Set-up
+(configure, watchdog, indirect map) is ``hal/provisioning.py``.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
 
 from sim2real.errors import BusError, SafetyLimitExceeded, ServoFault
+from sim2real.hal import provisioning, readings
+from sim2real.hal.types import BusState, BusStats, ServoHealth, ServoInfo, TransferError, describe
 from sim2real.rig import RigConfig, RigJoint
 from sim2real.servos.control_table import Register
-from sim2real.servos.models import POSITION_MODE, servo_model_by_number
-from sim2real.servos.status import decode_hardware_error
-
-#: the block read_state reads in one sync read: Present Load/Current (126, 2 bytes),
-#: Present Velocity (128, 4) and Present Position (132, 4)
-STATE_BLOCK = (126, 10)
-#: Present Input Voltage (144, 2) and Present Temperature (146, 1)
-HEALTH_BLOCK = (144, 3)
-HARDWARE_ERROR_ADDRESS = 70
-#: Bus Watchdog (98, 1 byte): reads -1 (0xFF) once it has expired and stopped the servo
-BUS_WATCHDOG_ADDRESS = 98
-WATCHDOG_EXPIRED = 0xFF
-#: what ``configure`` maps into Indirect Data 1..12: Hardware Error Status, the state
-#: block, then Bus Watchdog, so that one sync read per cycle also brings every servo's
-#: errors and whether its watchdog stopped it
-INDIRECT_STATE = (
+from sim2real.servos.models import INDIRECT_DATA_BASE
+from sim2real.servos.state_block import (
     HARDWARE_ERROR_ADDRESS,
-    *range(STATE_BLOCK[0], STATE_BLOCK[0] + STATE_BLOCK[1]),
-    BUS_WATCHDOG_ADDRESS,
+    HEALTH_BLOCK,
+    INDIRECT_STATE,
+    STATE_BLOCK,
 )
-INDIRECT_ADDRESS_BASE, INDIRECT_DATA_BASE = 168, 224
-ALERT_BIT = 0x80
-
-
-class TransferError(Exception):
-    """A raw transfer failed (timeout, corrupt reply). ``servo_id`` when one is known."""
-
-    def __init__(self, message: str, servo_id: int | None = None) -> None:
-        super().__init__(message)
-        self.servo_id = servo_id
-
-
-@dataclass(frozen=True)
-class ServoInfo:
-    """What a ping tells about one servo."""
-
-    servo_id: int
-    model_number: int
-    firmware: int
-    joint: str | None = None
-
-    @property
-    def model_name(self) -> str:
-        model = servo_model_by_number(self.model_number)
-        return model.name if model else f"unknown model {self.model_number}"
-
-
-@dataclass(frozen=True)
-class BusState:
-    """One read of every joint, SI units.
-
-    Attributes:
-        position: joint angles [rad]. velocity: [rad/s].
-        load: delivered torque as a signed fraction of the stall torque (from Present
-            Load, or Present Current / stall current).
-        stamp_s: the bus clock when the read completed [s].
-        errors: Hardware Error Status by joint, when the read brought it (after
-            ``configure`` mapped it in through the indirect addresses), else None.
-        watchdog_expired: the joints whose Bus Watchdog has expired (the host was silent
-            longer than the rig's watchdog_ms: the servo stopped and refuses goals until
-            ``rearm_watchdog``), when the read brought it, else None.
-    """
-
-    position: dict[str, float]
-    velocity: dict[str, float]
-    load: dict[str, float]
-    stamp_s: float
-    errors: dict[str, int] | None = None
-    watchdog_expired: tuple[str, ...] | None = None
-
-
-@dataclass(frozen=True)
-class ServoHealth:
-    """One servo's health read."""
-
-    joint: str
-    servo_id: int
-    voltage_v: float
-    temperature_c: float
-    hardware_error: int
-
-    @property
-    def errors(self) -> list[str]:
-        return decode_hardware_error(self.hardware_error)
-
-
-@dataclass
-class BusStats:
-    """Counters a long run reports: retried and failed transfers."""
-
-    transfers: int = 0
-    retries: int = 0
-    failures: int = 0
-    reboots: int = 0
-
-
-class ServoBus(Protocol):
-    """A bus of servos driving a rig's joints, in SI units."""
-
-    rig: RigConfig
-
-    def open(self) -> None: ...
-    def close(self) -> None: ...
-    def __enter__(self) -> ServoBus: ...
-    def __exit__(self, *exc: object) -> None: ...
-    def scan(self, ids: Iterable[int] | None = None) -> list[ServoInfo]: ...
-    def ping(self, joint: str) -> ServoInfo | None: ...
-    def configure(self) -> None: ...
-    def rearm_watchdog(self, joints: Iterable[str]) -> None: ...
-    def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None: ...
-    def write_targets(self, targets: Mapping[str, float]) -> None: ...
-    def read_state(self) -> BusState: ...
-    def read_health(self) -> list[ServoHealth]: ...
-    def reboot(self, joint: str) -> None: ...
-
-
-def describe(joint: RigJoint | None, servo_id: int) -> str:
-    return f"servo id {servo_id} ({joint.name})" if joint else f"servo id {servo_id}"
+from sim2real.servos.status import alert, decode_hardware_error, error_code, status_error_text
 
 
 @dataclass
@@ -237,7 +128,7 @@ class RegisterBus:
         )
 
     def _check_alert(self, servo_id: int, error: int) -> None:
-        if error & ALERT_BIT:
+        if alert(error):
             data, _ = self._raw_read(servo_id, HARDWARE_ERROR_ADDRESS, 1)
             raise self._fault(servo_id, data[0])
 
@@ -250,6 +141,8 @@ class RegisterBus:
             f"{describe(joint, servo_id)}: {names}; its torque is off until a reboot. Check "
             "for a blocked joint, supply voltage and temperature, then `sim2real hw reboot`.",
         )
+
+    # --- registers by handle ----------------------------------------------------------
 
     def peek(self, servo_id: int, register: Register) -> int:
         """Read one register of any servo by id (with retries, no Alert check)."""
@@ -274,33 +167,94 @@ class RegisterBus:
         """Whether ``servo_id`` answers a ping."""
         return self._raw_ping(servo_id) is not None
 
-    def read_register(self, joint: RigJoint, name: str) -> int:
-        register = joint.model.table[name]
+    def read_register(self, joint: str, register: Register) -> int:
+        """One register (a handle of the joint's model's table) of a joint's servo, raw.
+
+        Raises:
+            ServoFault: the reply carried the Alert bit.
+        """
+        rig_joint, register = self._handle(joint, register)
+        servo_id = rig_joint.servo_id
         data, error = self._retry(
-            f"reading {name}",
-            lambda: self._raw_read(joint.servo_id, register.address, register.size),
-            joint.servo_id,
+            f"reading {register.name}",
+            lambda: self._raw_read(servo_id, register.address, register.size),
+            servo_id,
         )
-        self._check_alert(joint.servo_id, error)
+        self._check_alert(servo_id, error)
         return register.decode(data)
 
-    def write_register(self, joint: RigJoint, name: str, value: int) -> None:
-        register = joint.model.table[name]
+    def write_register(self, joint: str, register: Register, value: int) -> None:
+        """Write one register (raw ``value``, range-checked) of a joint's servo.
+
+        Raises:
+            ValueError: ``value`` is outside the register's range (nothing is sent).
+            ServoFault: the reply carried the Alert bit.
+            BusError: the servo refused the write (its status error, decoded).
+        """
+        rig_joint, register = self._handle(joint, register)
         if not register.in_range(value):
             raise ValueError(
-                f"{describe(joint, joint.servo_id)}: {name} = {value} is outside "
-                f"[{register.low}, {register.high}]"
+                f"{describe(rig_joint, rig_joint.servo_id)}: {register.name} = {value} is "
+                f"outside [{register.low}, {register.high}]"
             )
-        error = self._retry(
-            f"writing {name}",
-            lambda: self._raw_write(joint.servo_id, register.address, register.encode(value)),
-            joint.servo_id,
+        self._checked_write(
+            rig_joint,
+            register,
+            register.encode(value),
+            f"writing {register.name}",
+            f"writing {register.name} = {value} was refused",
         )
-        self._check_alert(joint.servo_id, int(error))
-        if error & 0x7F:
+
+    def write_registers(self, joint: str, first: Register, values: Sequence[int]) -> None:
+        """Write consecutive registers of the joint's model, from ``first`` on, in one write.
+
+        Raises:
+            ValueError: a value is outside its register's range, or the registers are
+                not contiguous (nothing is sent).
+            ServoFault, BusError: as ``write_register``.
+        """
+        rig_joint = self.rig.joint(joint)
+        items = [r for r in rig_joint.model.table if r.address >= first.address][: len(values)]
+        data = b""
+        for register, value in zip(items, values, strict=True):
+            if register.address != first.address + len(data) or not register.in_range(value):
+                raise ValueError(
+                    f"{describe(rig_joint, rig_joint.servo_id)}: cannot write {value} to "
+                    f"{register.name} as part of a block from {first.name}"
+                )
+            data += register.encode(value)
+        self._checked_write(
+            rig_joint,
+            first,
+            data,
+            f"writing {first.name}..{items[-1].name}",
+            f"{first.name}..{items[-1].name} refused",
+        )
+
+    def _handle(self, joint: str | RigJoint, register: Register | str) -> tuple[RigJoint, Register]:
+        """The rig joint and register handle (the old call form: a RigJoint and a name).
+
+        TODO(lead): take only (joint name, Register) once tests/emulator/test_faults_physics.py
+        calls ``write_register(joint.name, joint.model.table["bus_watchdog"], 0)``.
+        """
+        rig_joint = joint if isinstance(joint, RigJoint) else self.rig.joint(joint)
+        if isinstance(register, str):
+            register = rig_joint.model.table[register]
+        return rig_joint, register
+
+    def _checked_write(
+        self, joint: RigJoint, first: Register, data: bytes, what: str, refused: str
+    ) -> None:
+        error = int(
+            self._retry(
+                what, lambda: self._raw_write(joint.servo_id, first.address, data), joint.servo_id
+            )
+        )
+        self._check_alert(joint.servo_id, error)
+        if error_code(error):
             raise BusError(
-                f"{describe(joint, joint.servo_id)}: writing {name} = {value} was refused "
-                f"(status error 0x{error:02x}: {_status_error_text(int(error))})"
+                f"{describe(joint, joint.servo_id)}: {refused} "
+                f"(status error 0x{error:02x}: {status_error_text(error)})"
             )
 
     # --- discovery --------------------------------------------------------------------
@@ -334,55 +288,28 @@ class RegisterBus:
         """Rig joints whose servo does not answer a ping."""
         return [j for j in self.rig.joints if self.ping(j.name) is None]
 
-    # --- configuration ----------------------------------------------------------------
+    # --- set-up: hal/provisioning.py --------------------------------------------------
 
     def configure(self) -> None:
-        """Write return delay, operating mode, limits, gains and the bus watchdog.
+        """Return delay, mode, limits, gains, watchdog, indirect map (``provisioning``).
 
-        Torque goes off first: EEPROM items are writable only with torque off.
+        From then on ``read_state`` also brings errors and watchdog expiries.
         """
-        self.set_torque(False)
-        rig = self.rig
-        for joint in rig.joints:
-            lo, hi = joint.limit_ticks
-            self.write_register(joint, "return_delay_time", rig.return_delay_us // 2)
-            self.write_register(joint, "operating_mode", POSITION_MODE)
-            # direction is applied on the host (calibration), never in Drive Mode
-            self.write_register(joint, "drive_mode", 0)
-            self.write_register(joint, "min_position_limit", lo)
-            self.write_register(joint, "max_position_limit", hi)
-            self.write_register(joint, "status_return_level", 2)
-            self._write_ram_settings(joint)
+        provisioning.configure(self)
         self.indirect_state = True
 
-    def _write_ram_settings(self, joint: RigJoint) -> None:
-        gains = self.rig.gains
-        self.write_register(joint, "position_p_gain", gains.position_p)
-        self.write_register(joint, "position_i_gain", gains.position_i)
-        self.write_register(joint, "position_d_gain", gains.position_d)
-        self.write_register(joint, "profile_velocity", gains.profile_velocity)
-        self.write_register(joint, "profile_acceleration", gains.profile_acceleration)
-        self.rearm_watchdog([joint.name])
-        # map Hardware Error Status, the state block and Bus Watchdog into Indirect Data
-        block = b"".join(a.to_bytes(2, "little") for a in INDIRECT_STATE)
-        error = self._retry(
-            "writing the indirect addresses",
-            lambda: self._raw_write(joint.servo_id, INDIRECT_ADDRESS_BASE, block),
-            joint.servo_id,
-        )
-        self._check_alert(joint.servo_id, int(error))
-        if error & 0x7F:
-            raise BusError(
-                f"{describe(joint, joint.servo_id)}: indirect addresses refused (status error "
-                f"0x{error:02x}: {_status_error_text(int(error))})"
-            )
-
     def rearm_watchdog(self, joints: Iterable[str]) -> None:
-        """Clear an expired Bus Watchdog (write 0) and arm it again (the rig's watchdog_ms)."""
-        for name in joints:
-            joint = self.rig.joint(name)
-            self.write_register(joint, "bus_watchdog", 0)
-            self.write_register(joint, "bus_watchdog", self.rig.watchdog_ms // 20)
+        """Clear an expired Bus Watchdog and arm it again (the rig's watchdog_ms)."""
+        provisioning.rearm_watchdog(self, joints)
+
+    def reboot(self, joint: str) -> None:
+        """Reboot one servo (clears a shutdown) and restore its RAM settings; torque stays off."""
+        rig_joint = self.rig.joint(joint)
+        self._retry("reboot", lambda: self._raw_reboot(rig_joint.servo_id), rig_joint.servo_id)
+        self.stats.reboots += 1
+        provisioning.write_ram_settings(self, joint)
+
+    # --- the control loop's I/O -------------------------------------------------------
 
     def set_torque(self, enabled: bool, joints: Iterable[str] | None = None) -> None:
         """Torque on or off, for every joint (default) in one sync write."""
@@ -393,8 +320,6 @@ class RegisterBus:
             "torque enable",
             lambda: self._raw_sync_write(register.address, register.size, data),
         )
-
-    # --- the control loop's I/O -------------------------------------------------------
 
     def write_targets(self, targets: Mapping[str, float]) -> None:
         """Goal positions [rad] by joint, sent as one sync write.
@@ -446,50 +371,22 @@ class RegisterBus:
         """Positions [rad], velocities [rad/s] and loads of every joint, one sync read.
 
         After ``configure`` the read goes through the indirect block and also brings
-        each servo's Hardware Error Status (``BusState.errors``).
+        each servo's Hardware Error Status (``BusState.errors``) and Bus Watchdog.
         """
         if self.indirect_state:
             raw = self._sync_read(INDIRECT_DATA_BASE, len(INDIRECT_STATE), "state sync read")
-            errors = {j.name: raw[j.servo_id][0] for j in self.rig.joints}
-            blocks = {i: data[1:] for i, data in raw.items()}
-            expired = tuple(
-                j.name for j in self.rig.joints if raw[j.servo_id][-1] == WATCHDOG_EXPIRED
-            )
-        else:
-            address, size = STATE_BLOCK
-            blocks = self._sync_read(address, size, "state sync read")
-            errors = expired = None
-        position, velocity, load = {}, {}, {}
-        for joint in self.rig.joints:
-            data = blocks[joint.servo_id]
-            cal, spec = joint.calibration, joint.model.spec
-            effort = int.from_bytes(data[0:2], "little", signed=True)
-            velocity_counts = int.from_bytes(data[2:6], "little", signed=True)
-            ticks = int.from_bytes(data[6:10], "little", signed=True)
-            if spec.current_unit_a is None:
-                fraction = effort / 1000.0  # Present Load, 0.1 % of the maximum torque
-            else:
-                fraction = effort * spec.current_unit_a / spec.stall_current_a
-            position[joint.name] = cal.ticks_to_rad(ticks)
-            velocity[joint.name] = cal.velocity_to_rad_s(velocity_counts)
-            load[joint.name] = cal.effort_sign(fraction)
-        return BusState(position, velocity, load, self.clock(), errors, expired)
+            return readings.indirect_bus_state(self.rig, raw, self.clock())
+        address, size = STATE_BLOCK
+        raw = self._sync_read(address, size, "state sync read")
+        return readings.bus_state(self.rig, raw, self.clock())
 
     def read_health(self) -> list[ServoHealth]:
-        """Voltage, temperature and Hardware Error Status of every servo (two sync reads)."""
+        """Voltage [V], temperature [°C] and Hardware Error Status of every servo (two
+        sync reads)."""
         address, size = HEALTH_BLOCK
         raw = self._sync_read(address, size, "health sync read")
         errors = self._sync_read(HARDWARE_ERROR_ADDRESS, 1, "hardware error sync read")
-        return [
-            ServoHealth(
-                joint=j.name,
-                servo_id=j.servo_id,
-                voltage_v=int.from_bytes(raw[j.servo_id][0:2], "little") / 10.0,
-                temperature_c=float(raw[j.servo_id][2]),
-                hardware_error=errors[j.servo_id][0],
-            )
-            for j in self.rig.joints
-        ]
+        return readings.health(self.rig, raw, errors)
 
     def read_errors(self) -> dict[str, int]:
         """Hardware Error Status of every joint's servo, one 1-byte sync read.
@@ -524,25 +421,3 @@ class RegisterBus:
         for item in health:
             if item.hardware_error:
                 raise self._fault(item.servo_id, item.hardware_error)
-
-    def reboot(self, joint: str) -> None:
-        """Reboot one servo (clears a shutdown) and restore its RAM settings; torque stays off."""
-        rig_joint = self.rig.joint(joint)
-        self._retry("reboot", lambda: self._raw_reboot(rig_joint.servo_id), rig_joint.servo_id)
-        self.stats.reboots += 1
-        self._write_ram_settings(rig_joint)
-
-
-_STATUS_ERRORS = {
-    1: "result fail",
-    2: "instruction error",
-    3: "CRC error",
-    4: "data range error",
-    5: "data length error",
-    6: "data limit error",
-    7: "access error (EEPROM is locked while torque is on, or the item is read-only)",
-}
-
-
-def _status_error_text(error: int) -> str:
-    return _STATUS_ERRORS.get(error & 0x7F, "unknown error")

@@ -1,0 +1,126 @@
+"""The servo check, once: ``sim2real hw check`` and the deploy loop's pre-flight both use it.
+
+``check_servos`` pings every servo of the rig and reads its supply voltage [V],
+temperature [°C] and Hardware Error Status one register at a time, in the table of
+the model that answered (so a servo of the wrong model is still read), and judges
+them against the rig's ``[health]`` limits. ``preflight`` is what the deploy loop
+refuses to start with: a silent servo, one of another model, a failed read or a
+latched hardware error (voltage and temperature outside the limits fail
+``hw check`` only).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from sim2real.errors import BusError
+from sim2real.hal.types import ServoBus, ServoHealth, describe
+from sim2real.rig import RigJoint
+from sim2real.servos.models import servo_model_by_number
+from sim2real.servos.status import decode_hardware_error
+
+
+@dataclass(frozen=True)
+class ServoCheck:
+    """What the check found for one joint's servo.
+
+    Attributes:
+        model: the model that answered (None: no answer); ``expected_model``: the rig's.
+        model_ok: whether they are the same model.
+        health: voltage [V], temperature [°C] and error bits, when they could be read.
+        read_error: why they could not, when a servo answered the ping but not the reads.
+        problems: everything wrong, as sentences (empty: the servo is fine).
+    """
+
+    joint: str
+    servo_id: int
+    expected_model: str
+    model: str | None = None
+    model_ok: bool = False
+    health: ServoHealth | None = None
+    read_error: str | None = None
+    problems: tuple[str, ...] = ()
+
+    @property
+    def present(self) -> bool:
+        return self.model is not None
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def check_servo(bus: ServoBus, joint: RigJoint) -> ServoCheck:
+    """Ping one joint's servo, read its health and judge it (see the module docstring)."""
+    expected = joint.model
+    info = bus.ping(joint.name)
+    if info is None:
+        problem = "no answer: check its cable, power and id"
+        return ServoCheck(joint.name, joint.servo_id, expected.name, problems=(problem,))
+    model_ok = info.model_number == expected.model_number
+    problems = [] if model_ok else [f"is a {info.model_name}, the rig expects {expected.name}"]
+    found = ServoCheck(joint.name, joint.servo_id, expected.name, info.model_name, model_ok)
+    table = (servo_model_by_number(info.model_number) or expected).table
+    voltage, temperature = table["present_input_voltage"], table["present_temperature"]
+    try:
+        health = ServoHealth(
+            joint.name,
+            joint.servo_id,
+            voltage.to_si(bus.peek(joint.servo_id, voltage)),
+            temperature.to_si(bus.peek(joint.servo_id, temperature)),
+            bus.peek(joint.servo_id, table["hardware_error_status"]),
+        )
+    except BusError as exc:
+        problems.append(str(exc))
+        return replace(found, read_error=str(exc), problems=tuple(problems))
+    limits = bus.rig.health
+    if health.hardware_error:
+        problems.append(
+            ", ".join(decode_hardware_error(health.hardware_error))
+            + ": torque is off until `sim2real hw reboot`"
+        )
+    if not limits.min_voltage_v <= health.voltage_v <= limits.max_voltage_v:
+        problems.append(
+            f"supply {health.voltage_v:.1f} V outside "
+            f"[{limits.min_voltage_v}, {limits.max_voltage_v}] V"
+        )
+    if health.temperature_c > limits.max_temperature_c:
+        problems.append(f"{health.temperature_c:.0f} degC above {limits.max_temperature_c} degC")
+    return replace(found, health=health, problems=tuple(problems))
+
+
+def check_servos(bus: ServoBus) -> list[ServoCheck]:
+    """``check_servo`` for every joint of the rig, in the rig's order."""
+    return [check_servo(bus, joint) for joint in bus.rig.joints]
+
+
+def preflight(bus: ServoBus) -> list[ServoHealth]:
+    """The deploy loop's pre-flight: every servo's health, or why the run must not start.
+
+    Raises:
+        BusError: a servo does not answer, is not the rig's model, or cannot be read.
+        ServoFault: a servo has a hardware error latched (its torque is off).
+    """
+    checks = check_servos(bus)
+    problems = []
+    for check in checks:
+        name = describe(bus.rig.joint(check.joint), check.servo_id)
+        if not check.present:
+            problems.append(f"{name} does not answer")
+        elif not check.model_ok:
+            problems.append(f"{name} is a {check.model}, the rig expects {check.expected_model}")
+    if problems:
+        raise BusError(
+            "pre-flight check failed: "
+            + "; ".join(problems)
+            + ". Run `sim2real hw check` for details."
+        )
+    health = []
+    for check in checks:
+        if check.health is None:
+            raise BusError(f"pre-flight check failed: {check.read_error}")
+        health.append(check.health)
+    fault = bus.fault_from_errors({h.joint: h.hardware_error for h in health})
+    if fault is not None:
+        raise fault
+    return health

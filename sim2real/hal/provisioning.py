@@ -1,0 +1,135 @@
+"""Setting servos up: configure, the Bus Watchdog, the indirect map, ids, zero offsets.
+
+Every function works on any ``ServoBus`` through its register methods, addressing
+each item by its ``Register`` handle in the joint's model's table and converting
+SI values to counts through the register's scale. Torque goes off first wherever an
+EEPROM item is written (EEPROM items are writable only with torque off; e-Manual,
+X-series control table), and turning torque off is verified by reading it back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from fractions import Fraction
+
+from sim2real.errors import BusError, ConfigError
+from sim2real.hal.types import ServoBus, describe
+from sim2real.servos.models import POSITION_MODE, XL430_W250
+from sim2real.servos.state_block import INDIRECT_STATE
+from sim2real.servos.status import error_code
+
+#: Status Return Level 2: every instruction gets a status packet
+STATUS_FOR_ALL = 2
+
+
+def configure(bus: ServoBus) -> None:
+    """Write return delay, operating mode, limits, gains, the bus watchdog and the
+    indirect map to every servo of the rig; torque goes off first and stays off."""
+    bus.set_torque(False)
+    rig = bus.rig
+    for joint in rig.joints:
+        table = joint.model.table
+        lo, hi = joint.limit_ticks
+        delay = table["return_delay_time"]
+        bus.write_register(
+            joint.name, delay, delay.from_si(Fraction(rig.return_delay_us, 1_000_000))
+        )
+        bus.write_register(joint.name, table["operating_mode"], POSITION_MODE)
+        # direction is applied on the host (calibration), never in Drive Mode
+        bus.write_register(joint.name, table["drive_mode"], 0)
+        bus.write_register(joint.name, table["min_position_limit"], lo)
+        bus.write_register(joint.name, table["max_position_limit"], hi)
+        bus.write_register(joint.name, table["status_return_level"], STATUS_FOR_ALL)
+        write_ram_settings(bus, joint.name)
+
+
+def write_ram_settings(bus: ServoBus, joint: str) -> None:
+    """Gains, profile, watchdog and indirect map of one servo: the RAM items a reboot
+    resets."""
+    gains = bus.rig.gains
+    table = bus.rig.joint(joint).model.table
+    bus.write_register(joint, table["position_p_gain"], gains.position_p)
+    bus.write_register(joint, table["position_i_gain"], gains.position_i)
+    bus.write_register(joint, table["position_d_gain"], gains.position_d)
+    bus.write_register(joint, table["profile_velocity"], gains.profile_velocity)
+    bus.write_register(joint, table["profile_acceleration"], gains.profile_acceleration)
+    rearm_watchdog(bus, [joint])
+    # map Hardware Error Status, the state block and Bus Watchdog into Indirect Data
+    bus.write_registers(joint, table["indirect_address_1"], INDIRECT_STATE)
+
+
+def rearm_watchdog(bus: ServoBus, joints: Iterable[str]) -> None:
+    """Clear an expired Bus Watchdog (write 0) and arm it again (the rig's watchdog_ms)."""
+    seconds = Fraction(bus.rig.watchdog_ms, 1000)
+    for name in joints:
+        register = bus.rig.joint(name).model.table["bus_watchdog"]
+        bus.write_register(name, register, 0)
+        bus.write_register(name, register, register.from_si(seconds))
+
+
+def torque_off_verified(bus: ServoBus) -> None:
+    """Torque off on every servo, then Torque Enable read back from each.
+
+    Raises:
+        BusError: naming the servos whose torque is still on.
+    """
+    bus.set_torque(False)
+    still_on = [
+        j for j in bus.rig.joints if bus.read_register(j.name, j.model.table["torque_enable"])
+    ]
+    if still_on:
+        raise BusError("torque still on: " + ", ".join(describe(j, j.servo_id) for j in still_on))
+
+
+def reboot_servo(bus: ServoBus, joint: str) -> int:
+    """Reboot one servo (``ServoBus.reboot``); its Hardware Error Status read back after."""
+    bus.reboot(joint)
+    return bus.read_register(joint, bus.rig.joint(joint).model.table["hardware_error_status"])
+
+
+def change_id(bus: ServoBus, from_id: int, to_id: int) -> None:
+    """Give the servo ``from_id`` the id ``to_id`` (its torque goes off: ID is in EEPROM).
+
+    Raises:
+        BusError: ``from_id`` does not answer, refuses, or ``to_id`` is silent after.
+        ConfigError: a servo already answers to ``to_id``.
+    """
+    table = XL430_W250.table  # ID and Torque Enable sit at the same addresses on every X servo
+    if not bus.answers(from_id):
+        raise BusError(f"servo id {from_id} does not answer; run `sim2real hw scan`")
+    if bus.answers(to_id):
+        raise ConfigError(f"--to {to_id}: a servo with that id is already on the bus")
+    for name, value in (("torque_enable", 0), ("id", to_id)):
+        error = bus.poke(from_id, table[name], value)
+        if error_code(error):
+            raise BusError(f"servo id {from_id}: writing {name} refused (status 0x{error:02x})")
+    if not bus.answers(to_id):
+        raise BusError(f"servo id {to_id} does not answer after the change")
+
+
+@dataclass(frozen=True)
+class ZeroReading:
+    """One joint's servo read in the neutral stance: its new zero offset.
+
+    Attributes:
+        old_ticks, new_ticks: the rig file's zero_ticks before and as measured [pulse].
+        change_rad: how far the new zero lies from the old one [rad] (servo frame).
+    """
+
+    joint: str
+    servo_id: int
+    old_ticks: int
+    new_ticks: int
+    change_rad: float
+
+
+def read_zero_offsets(bus: ServoBus) -> list[ZeroReading]:
+    """Present Position of every servo, as the zero offsets of a new rig file."""
+    readings = []
+    for joint in bus.rig.joints:
+        ticks = bus.read_register(joint.name, joint.model.table["present_position"])
+        cal = joint.calibration
+        change = (ticks - cal.zero_ticks) * cal.rad_per_tick
+        readings.append(ZeroReading(joint.name, joint.servo_id, cal.zero_ticks, ticks, change))
+    return readings
