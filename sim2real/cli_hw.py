@@ -499,16 +499,17 @@ def cmd_emulate(args: argparse.Namespace) -> int:
         terrain=args.terrain,
         servo=servo,
     )
-    print(emulator.path, flush=True)
 
     def stop(signum: int, frame: object) -> None:
         emulator.request_stop()
 
+    # handlers first: a SIGTERM right after the path is printed still gets the summary
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
     if args.seconds is not None:
-        signal.setitimer(signal.ITIMER_REAL, args.seconds)
         signal.signal(signal.SIGALRM, stop)
+        signal.setitimer(signal.ITIMER_REAL, args.seconds)
+    print(emulator.path, flush=True)
     try:
         emulator.serve_forever()
     finally:
