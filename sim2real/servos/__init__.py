@@ -1,4 +1,6 @@
-"""Servo models as data: control tables and physical specs. Imports nothing of sim2real's.
+"""Servo models as data: control tables (with SI scales), physical specs, status codes and
+their texts (``status``), the state-block layout (``state_block``) and the firmware law
+(``device``). Imports nothing of sim2real's.
 
 Read by the host side (``sim2real.hal``), the simulator's servo model and the
 virtual servo chain (``sim2real.emulator``) alike.
