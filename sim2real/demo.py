@@ -125,21 +125,17 @@ def dry_run(onnx_path: Path, log: Path, seconds: float = DRY_RUN_SECONDS) -> dic
     The virtual chain runs the bundled rig file in a child process; ``distance_m`` is how far
     its MuJoCo spider walked.
     """
+    from sim2real.connect import EmulatorOptions, open_bus
     from sim2real.deploy.loop import DeployLoop
     from sim2real.deploy.telemetry import TelemetryWriter
-    from sim2real.emulator.process import EmulatorProcess
-    from sim2real.hal.dynamixel import DynamixelBus
     from sim2real.policy.onnx_policy import OnnxPolicy
     from sim2real.rig import default_rig_path, load_rig
 
     rig = load_rig(default_rig_path())
     policy = OnnxPolicy(onnx_path)
-    emulator = EmulatorProcess(rig.path, physics=True).start()
-    try:
-        with DynamixelBus(rig=rig, port_name=emulator.path) as bus:
-            telemetry = TelemetryWriter(log, policy.joint_names)
-            report = DeployLoop(bus, policy, rig, seconds=seconds, telemetry=telemetry).run()
-    finally:
-        emulator.stop()
-    report.extra["distance_m"] = emulator.summary.get("distance_m", float("nan"))
+    chain = EmulatorOptions(physics=True)
+    with open_bus(rig, emulator=chain) as bus:
+        telemetry = TelemetryWriter(log, policy.joint_names)
+        report = DeployLoop(bus, policy, rig, seconds=seconds, telemetry=telemetry).run()
+    report.extra["distance_m"] = chain.summary.get("distance_m", float("nan"))
     return report.summary()

@@ -9,8 +9,9 @@ import pytest
 
 from sim2real import cli_hw
 from sim2real.cli import main
-from sim2real.hal.mock import ManualClock, MockBus
+from sim2real.hal.mock import MockBus
 from sim2real.rig import load_rig
+from sim2real.servos.clock import ManualClock
 
 
 def _json(capsys) -> dict:

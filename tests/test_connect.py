@@ -7,7 +7,8 @@ import pytest
 from sim2real.connect import EmulatorOptions, open_bus
 from sim2real.errors import BusError
 from sim2real.hal.dynamixel import DynamixelBus
-from sim2real.hal.mock import ManualClock, MockBus, MockFaults
+from sim2real.hal.mock import MockBus, MockFaults
+from sim2real.servos.clock import ManualClock
 
 
 def test_mock_servos_with_faults(rig) -> None:

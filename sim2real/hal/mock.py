@@ -27,19 +27,6 @@ from sim2real.servos.models import servo_model
 from sim2real.servos.status import OVERLOAD_BIT
 
 
-class ManualClock:
-    """A clock that moves only when told to [s]."""
-
-    def __init__(self, start: float = 0.0) -> None:
-        self.now = start
-
-    def __call__(self) -> float:
-        return self.now
-
-    def advance(self, seconds: float) -> None:
-        self.now += seconds
-
-
 class MockServo(ServoDevice):
     """One simulated servo: the shared firmware model, used in process."""
 

@@ -231,16 +231,9 @@ class RegisterBus:
             f"{first.name}..{items[-1].name} refused",
         )
 
-    def _handle(self, joint: str | RigJoint, register: Register | str) -> tuple[RigJoint, Register]:
-        """The rig joint and register handle (the old call form: a RigJoint and a name).
-
-        TODO(lead): take only (joint name, Register) once tests/emulator/test_faults_physics.py
-        calls ``write_register(joint.name, joint.model.table["bus_watchdog"], 0)``.
-        """
-        rig_joint = joint if isinstance(joint, RigJoint) else self.rig.joint(joint)
-        if isinstance(register, str):
-            register = rig_joint.model.table[register]
-        return rig_joint, register
+    def _handle(self, joint: str, register: Register) -> tuple[RigJoint, Register]:
+        """The rig joint named ``joint`` and its servo's ``register``."""
+        return self.rig.joint(joint), register
 
     def _checked_write(
         self, joint: RigJoint, first: Register, data: bytes, what: str, refused: str

@@ -13,8 +13,9 @@ import pytest
 from sim2real.deploy.loop import DeployLoop
 from sim2real.deploy.telemetry import TelemetryWriter
 from sim2real.errors import PolicyMismatchError
-from sim2real.hal.mock import ManualClock, MockBus
+from sim2real.hal.mock import MockBus
 from sim2real.policy.onnx_policy import OnnxPolicy
+from sim2real.servos.clock import ManualClock
 from tests.hal.protocol_only import ProtocolOnly
 
 

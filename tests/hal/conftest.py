@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from sim2real.hal.mock import ManualClock, MockBus
+from sim2real.hal.mock import MockBus
 from sim2real.rig import RigConfig
+from sim2real.servos.clock import ManualClock
 
 
 @pytest.fixture()

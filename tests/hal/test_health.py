@@ -8,8 +8,9 @@ import pytest
 
 from sim2real.errors import BusError, ServoFault
 from sim2real.hal.health import check_servos, preflight
-from sim2real.hal.mock import ManualClock, MockBus
+from sim2real.hal.mock import MockBus
 from sim2real.rig import HealthLimits
+from sim2real.servos.clock import ManualClock
 from tests.hal.protocol_only import ProtocolOnly
 
 

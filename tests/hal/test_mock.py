@@ -53,7 +53,7 @@ def test_readings_are_quantized_to_ticks(mock_bus, clock) -> None:
 
 
 def test_deterministic_on_a_manual_clock(rig) -> None:
-    from sim2real.hal.mock import ManualClock
+    from sim2real.servos.clock import ManualClock
 
     results = []
     for _ in range(2):

@@ -8,7 +8,8 @@ import pytest
 
 from sim2real.errors import BusError, ConfigError
 from sim2real.hal import provisioning
-from sim2real.hal.mock import ManualClock, MockBus
+from sim2real.hal.mock import MockBus
+from sim2real.servos.clock import ManualClock
 from sim2real.servos.state_block import INDIRECT_STATE
 from tests.hal.protocol_only import ProtocolOnly
 
