@@ -7,8 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from sim2real import cli_hw
-from sim2real.cli import main
+from sim2real.cli import hw_rig, main
 from sim2real.hal.mock import MockBus
 from sim2real.rig import load_rig
 from sim2real.servos.clock import ManualClock
@@ -70,7 +69,7 @@ def test_calibrate_writes_measured_offsets(tmp_path: Path, monkeypatch, capsys) 
     rig = load_rig(Path("hardware/spider_rig.toml"))
     stance = {"L1_yaw": 0.1, "R1_pitch": -0.2}  # the legs as the builder left them
     bus = MockBus(rig=rig, clock=ManualClock(), initial_angles=stance)
-    monkeypatch.setattr(cli_hw, "open_hw_bus", lambda args, rig, baud=None, emulator=None: bus)
+    monkeypatch.setattr(hw_rig, "open_hw_bus", lambda args, rig, baud=None, emulator=None: bus)
     out = tmp_path / "calibrated.toml"
     assert main(["hw", "calibrate", "--mock", "--yes", "-o", str(out)]) == 0
     new = load_rig(out)

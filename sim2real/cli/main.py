@@ -13,24 +13,17 @@ import sys
 from collections.abc import Callable, Sequence
 
 from sim2real import __version__
-from sim2real.cli import anneal, bench, demo, evaluate, importers, play
+from sim2real.cli import anneal, bench, demo, deploy, evaluate, hw, importers, play
 from sim2real.cli.options import SubParsers
 from sim2real.errors import ConfigError, PolicyMismatchError, Sim2RealError
 
 EXIT_USAGE = 2
 
 
-def _register_deploy_hw_sysid(sub: SubParsers) -> None:
-    # TODO(lead): these families move into sim2real/cli/ with their own register()
-    from sim2real.cli_deploy import add_deploy_parsers, run_deploy, run_export
-    from sim2real.cli_hw import add_hw_parser, run_hw
+def _register_sysid(sub: SubParsers) -> None:
+    # TODO(lead): sysid moves into sim2real/cli/ with its own register()
     from sim2real.cli_sysid import add_sysid_parsers
 
-    add_deploy_parsers(sub)
-    sub.choices["export"].set_defaults(run=run_export)
-    sub.choices["deploy"].set_defaults(run=run_deploy)
-    add_hw_parser(sub)
-    sub.choices["hw"].set_defaults(run=run_hw)
     add_sysid_parsers(sub)
 
 
@@ -42,7 +35,9 @@ REGISTRARS: tuple[Callable[[SubParsers], None], ...] = (
     play.register,
     anneal.register_plot,
     evaluate.register_characters,
-    _register_deploy_hw_sysid,
+    deploy.register,
+    hw.register,
+    _register_sysid,
     importers.register,
 )
 """Every command family, in the order ``sim2real --help`` lists them."""

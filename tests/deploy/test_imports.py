@@ -14,7 +14,7 @@ class Block(importlib.abc.MetaPathFinder):
 sys.meta_path.insert(0, Block())
 import sim2real.deploy.loop, sim2real.deploy.safety, sim2real.deploy.telemetry
 import sim2real.hal, sim2real.hal.dynamixel, sim2real.hal.mock, sim2real.servos
-import sim2real.policy.onnx_policy, sim2real.emulator.process, sim2real.cli_deploy
+import sim2real.policy.onnx_policy, sim2real.emulator.process, sim2real.cli.deploy
 from sim2real.cli import main
 # the whole deploy command, on mock servos, with MuJoCo unimportable
 code = main(["deploy", "--policy", sys.argv[1], "--mock", "--seconds", "0.2", "--json"])

@@ -13,7 +13,7 @@ class Block(importlib.abc.MetaPathFinder):
             raise ImportError(f"{name} is blocked in this test")
 sys.meta_path.insert(0, Block())
 import sim2real.servos, sim2real.hal, sim2real.hal.mock, sim2real.hal.dynamixel
-import sim2real.emulator.protocol, sim2real.cli_hw
+import sim2real.emulator.protocol, sim2real.cli.hw
 assert "mujoco" not in sys.modules, "mujoco was imported"
 print("ok")
 """

@@ -12,10 +12,12 @@ import json
 import sys
 from pathlib import Path
 
+from sim2real.cli.options import SubParsers, add_json, add_rig, add_servo_params
 from sim2real.errors import ConfigError
 
 
-def add_deploy_parsers(sub: argparse._SubParsersAction) -> None:
+def register(sub: SubParsers) -> None:
+    """Add ``export`` and ``deploy`` to the CLI's subcommands."""
     export = sub.add_parser(
         "export",
         help="policy.json -> policy.onnx (checked against the numpy controller)",
@@ -26,6 +28,7 @@ def add_deploy_parsers(sub: argparse._SubParsersAction) -> None:
     export.add_argument("policy", type=Path, help="a policy.json")
     export.add_argument("-o", "--out", type=Path, required=True, help="the .onnx file to write")
     export.add_argument("--force", action="store_true", help="overwrite --out")
+    export.set_defaults(run=run_export)
 
     deploy = sub.add_parser(
         "deploy",
@@ -36,12 +39,7 @@ def add_deploy_parsers(sub: argparse._SubParsersAction) -> None:
         "servo fault, a burst of timeouts or an unplug stops it at once (exit status 1).",
     )
     deploy.add_argument("--policy", type=Path, required=True, help="a policy .onnx")
-    deploy.add_argument(
-        "--rig",
-        type=Path,
-        default=None,
-        help="rig file (default: the bundled hardware/spider_rig.toml)",
-    )
+    add_rig(deploy, "rig file (default: the bundled hardware/spider_rig.toml)")
     target = deploy.add_mutually_exclusive_group(required=True)
     target.add_argument("--port", help="serial device of the U2D2 (e.g. /dev/ttyUSB0)")
     target.add_argument(
@@ -55,12 +53,9 @@ def add_deploy_parsers(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="with --emulator: the servos move a MuJoCo simulation of the rig",
     )
-    deploy.add_argument(
-        "--servo-params",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="with --emulator --physics: the virtual servos differ from sim2real's servo "
+    add_servo_params(
+        deploy,
+        "with --emulator --physics: the virtual servos differ from sim2real's servo "
         "model as this servo-parameter file says (plays a real rig for `sim2real sysid`)",
     )
     deploy.add_argument(
@@ -70,10 +65,12 @@ def add_deploy_parsers(sub: argparse._SubParsersAction) -> None:
         help="run the policy this long (default: until Ctrl-C)",
     )
     deploy.add_argument("--log", type=Path, default=None, help="telemetry CSV, one row a cycle")
-    deploy.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_json(deploy, "print the summary as JSON")
+    deploy.set_defaults(run=run_deploy)
 
 
 def run_export(args: argparse.Namespace) -> int:
+    """Run ``export``; exit status."""
     from sim2real.policy.onnx_export import export_policy
     from sim2real.policy.policy_file import load_policy
     from sim2real.sim.character import load_character, policy_params
@@ -89,6 +86,7 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_deploy(args: argparse.Namespace) -> int:
+    """Run ``deploy``; exit status (1 when it stopped on a fault)."""
     from sim2real.connect import EmulatorOptions, open_bus
     from sim2real.deploy.loop import DeployLoop
     from sim2real.deploy.telemetry import TelemetryWriter

@@ -1,0 +1,296 @@
+"""``sim2real hw`` rig tools: scan, check, calibrate, set-id, configure, monitor, torque-off.
+
+Also reboot. Torque is turned off in ``finally`` by every command that may have turned it on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from sim2real.cli.hw_bus import add_bus_flags, open_hw_bus, rig_from_args
+from sim2real.errors import ConfigError
+from sim2real.hal.health import ServoCheck, check_servos
+from sim2real.hal.provisioning import (
+    change_id,
+    read_zero_offsets,
+    reboot_servo,
+    torque_off_verified,
+)
+from sim2real.hal.types import ServoHealth, describe
+from sim2real.rig import MAX_ID, bare_rig, default_rig_path, load_rig, rig_to_toml
+from sim2real.servos.models import BAUD_RATES
+
+
+def register(cmds: argparse._SubParsersAction) -> None:
+    """Add the rig tools to ``sim2real hw``'s subcommands."""
+    scan = cmds.add_parser("scan", help="find servos: ids, models, firmware")
+    add_bus_flags(scan, rig=False)
+    scan.add_argument(
+        "--all-bauds", action="store_true", help="try every Dynamixel baud rate, not just --baud"
+    )
+    scan.add_argument("--json", action="store_true", help="print JSON")
+
+    check = cmds.add_parser(
+        "check",
+        help="every servo present, right model, voltage/temperature/errors fine",
+        description="Exit status 0 only when every servo of the rig is present, is the "
+        "rig's model and is healthy.",
+    )
+    add_bus_flags(check)
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+
+    calibrate = cmds.add_parser(
+        "calibrate",
+        help="measure zero offsets in the neutral stance, write a new rig file",
+        description="Turns torque off so you can move the legs by hand into the neutral "
+        "stance (the model's home pose: all joint angles 0), reads every servo, and writes "
+        "the readings as zero_ticks into a new rig file.",
+    )
+    add_bus_flags(calibrate)
+    calibrate.add_argument("-o", "--out", type=Path, required=True, help="new rig file")
+    calibrate.add_argument(
+        "--yes",
+        action="store_true",
+        help="do not wait for Enter (the rig is already in its stance)",
+    )
+    calibrate.add_argument("--force", action="store_true", help="overwrite --out")
+
+    set_id = cmds.add_parser("set-id", help="change one servo's id (connect it alone)")
+    add_bus_flags(set_id, rig=False)
+    set_id.add_argument("--from", dest="from_id", type=int, required=True, help="current id")
+    set_id.add_argument("--to", dest="to_id", type=int, required=True, help="new id (0..252)")
+
+    configure = cmds.add_parser(
+        "configure", help="write return delay, mode, limits, gains, watchdog to every servo"
+    )
+    add_bus_flags(configure)
+
+    monitor = cmds.add_parser("monitor", help="live table of positions, load, temperature")
+    add_bus_flags(monitor)
+    monitor.add_argument("--seconds", type=float, default=None, help="stop after X s")
+    monitor.add_argument("--rate", type=float, default=10.0, help="refreshes per second (10)")
+
+    torque_off = cmds.add_parser("torque-off", help="turn every servo's torque off")
+    add_bus_flags(torque_off)
+
+    reboot = cmds.add_parser("reboot", help="reboot a servo to clear a shutdown")
+    add_bus_flags(reboot)
+    reboot.add_argument("--joint", required=True, help="joint name of the servo")
+    for name, run in COMMANDS.items():
+        cmds.choices[name].set_defaults(run=run)
+
+
+def cmd_scan(args: argparse.Namespace) -> int:
+    if args.mock:
+        rig = load_rig(default_rig_path())
+    else:
+        rig = bare_rig(args.port or "/dev/ttyUSB0", args.baud or 1_000_000)
+    bauds = sorted(BAUD_RATES.values()) if args.all_bauds else [args.baud or rig.baud]
+    found = []
+    for baud in bauds:
+        with open_hw_bus(args, rig, baud) as bus:
+            for info in bus.scan():
+                found.append(
+                    {
+                        "id": info.servo_id,
+                        "model": info.model_name,
+                        "model_number": info.model_number,
+                        "firmware": info.firmware,
+                        "baud": baud,
+                    }
+                )
+    if args.json:
+        print(json.dumps({"servos": found}))
+    else:
+        for item in found:
+            print(
+                f"id {item['id']:3d}  {item['model']:<12s} firmware {item['firmware']:3d}  "
+                f"{item['baud']} bit/s"
+            )
+        print(f"{len(found)} servo(s) found")
+    return 0
+
+
+def _check_row(check: ServoCheck) -> dict[str, Any]:
+    """One servo of ``hw check --json``."""
+    health = check.health
+    return {
+        "joint": check.joint,
+        "id": check.servo_id,
+        "model": check.model,
+        "present": check.present,
+        "voltage_v": health.voltage_v if health else None,
+        "temperature_c": health.temperature_c if health else None,
+        "hardware_error": health.hardware_error if health else None,
+        "ok": check.ok,
+        "problems": list(check.problems),
+    }
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    rig = rig_from_args(args)
+    with open_hw_bus(args, rig) as bus:
+        rows = [_check_row(check) for check in check_servos(bus)]
+    ok = all(r["ok"] for r in rows)
+    if args.json:
+        print(json.dumps({"ok": ok, "rig": str(rig.path), "servos": rows}))
+    else:
+        for r in rows:
+            state = "ok" if r["ok"] else "FAIL"
+            detail = (
+                f"{r['model']}, {r['voltage_v']:.1f} V, {r['temperature_c']:.0f} degC"
+                if r["voltage_v"] is not None
+                else ""
+            )
+            print(
+                f"{state:4s}  id {r['id']:3d}  {r['joint']:<10s} {detail}"
+                + ("" if r["ok"] else f"  <- {'; '.join(r['problems'])}")
+            )
+        bad = [r for r in rows if not r["ok"]]
+        print(
+            f"{len(rows) - len(bad)}/{len(rows)} servos ok"
+            + (
+                ""
+                if ok
+                else ": " + ", ".join(f"{describe(rig.joint(r['joint']), r['id'])}" for r in bad)
+            )
+        )
+    return 0 if ok else 1
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    rig = rig_from_args(args)
+    if args.out.exists() and not args.force:
+        raise ConfigError(f"-o {args.out}: exists; pick another file or pass --force")
+    with open_hw_bus(args, rig) as bus:
+        try:
+            bus.set_torque(False)
+            if not args.yes:
+                input(
+                    "Torque is off. Put the rig in its neutral stance (all joints at 0: legs "
+                    "straight out, feet on the ground), then press Enter... "
+                )
+            readings = read_zero_offsets(bus)
+        finally:
+            bus.set_torque(False)
+    new = rig.with_zero_ticks({r.joint: r.new_ticks for r in readings})
+    text = rig_to_toml(new)
+    tmp = args.out.with_name(f".{args.out.name}.tmp")
+    tmp.write_text(text)
+    try:
+        load_rig(tmp)  # the new offsets must keep every limit inside the servo's range
+    except ConfigError as exc:
+        tmp.unlink()
+        raise ConfigError(f"calibration rejected: {exc}") from exc
+    tmp.replace(args.out)
+    print(f"{'joint':<10s} {'id':>3s} {'old zero':>9s} {'new zero':>9s} {'change':>9s}")
+    for r in readings:
+        change = math.degrees(r.change_rad)
+        print(f"{r.joint:<10s} {r.servo_id:3d} {r.old_ticks:9d} {r.new_ticks:9d} {change:8.1f}°")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_set_id(args: argparse.Namespace) -> int:
+    if not 0 <= args.to_id <= MAX_ID:
+        raise ConfigError(f"--to {args.to_id}: Dynamixel ids are 0..{MAX_ID}")
+    rig = (
+        load_rig(default_rig_path())
+        if args.mock
+        else bare_rig(args.port or "/dev/ttyUSB0", args.baud or 1_000_000)
+    )
+    with open_hw_bus(args, rig) as bus:
+        change_id(bus, args.from_id, args.to_id)
+    print(f"servo id {args.from_id} is now id {args.to_id}")
+    return 0
+
+
+def cmd_configure(args: argparse.Namespace) -> int:
+    rig = rig_from_args(args)
+    with open_hw_bus(args, rig) as bus:
+        try:
+            bus.configure()
+        finally:
+            bus.set_torque(False)
+    g = rig.gains
+    print(
+        f"configured {len(rig.joints)} servos: return delay {rig.return_delay_us} us, position "
+        f"mode, limits from {rig.path.name}, P/I/D {g.position_p}/{g.position_i}/"
+        f"{g.position_d}, bus watchdog {rig.watchdog_ms} ms; torque is off"
+    )
+    return 0
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    rig = rig_from_args(args)
+    period = 1.0 / max(args.rate, 0.1)
+    tty = sys.stdout.isatty()
+    started = time.monotonic()
+    health: dict[str, ServoHealth] = {}
+    last_health = -1e9
+    with open_hw_bus(args, rig) as bus:
+        try:
+            while args.seconds is None or time.monotonic() - started < args.seconds:
+                state = bus.read_state()
+                if time.monotonic() - last_health >= 1.0:
+                    health = {h.joint: h for h in bus.read_health()}
+                    last_health = time.monotonic()
+                lines = [
+                    f"{'joint':<10s} {'id':>3s} {'pos deg':>8s} {'vel deg/s':>9s} "
+                    f"{'load %':>7s} {'V':>5s} {'degC':>5s}  errors"
+                ]
+                for joint in rig.joints:
+                    h = health.get(joint.name)
+                    lines.append(
+                        f"{joint.name:<10s} {joint.servo_id:3d} "
+                        f"{math.degrees(state.position[joint.name]):8.1f} "
+                        f"{math.degrees(state.velocity[joint.name]):9.1f} "
+                        f"{state.load[joint.name] * 100:7.1f} "
+                        f"{h.voltage_v if h else float('nan'):5.1f} "
+                        f"{h.temperature_c if h else float('nan'):5.0f}  "
+                        f"{', '.join(h.errors) if h else ''}"
+                    )
+                lines.append(
+                    f"retries {bus.stats.retries}, failed transfers "
+                    f"{bus.stats.failures}  (Ctrl-C to stop)"
+                )
+                print(("\x1b[H\x1b[2J" if tty else "") + "\n".join(lines), flush=True)
+                time.sleep(period)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def cmd_torque_off(args: argparse.Namespace) -> int:
+    rig = rig_from_args(args)
+    with open_hw_bus(args, rig) as bus:
+        torque_off_verified(bus)
+    print(f"torque off on all {len(rig.joints)} servos")
+    return 0
+
+
+def cmd_reboot(args: argparse.Namespace) -> int:
+    rig = rig_from_args(args)
+    with open_hw_bus(args, rig) as bus:
+        errors = reboot_servo(bus, args.joint)
+    joint = rig.joint(args.joint)
+    print(f"rebooted {describe(joint, joint.servo_id)}; hardware error status now 0x{errors:02x}")
+    return 0
+
+
+COMMANDS = {
+    "scan": cmd_scan,
+    "check": cmd_check,
+    "calibrate": cmd_calibrate,
+    "set-id": cmd_set_id,
+    "configure": cmd_configure,
+    "monitor": cmd_monitor,
+    "torque-off": cmd_torque_off,
+    "reboot": cmd_reboot,
+}

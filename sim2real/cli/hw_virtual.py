@@ -1,0 +1,167 @@
+"""``sim2real hw emulate`` and ``sim2real hw bus-bench``: the virtual chain, and the bus's speed."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from sim2real.cli.hw_bus import RIG_HELP, add_bus_flags, open_hw_bus, rig_from_args
+from sim2real.cli.options import add_json, add_rig, add_servo_params
+from sim2real.connect import EmulatorOptions
+from sim2real.errors import ConfigError
+
+
+def register(cmds: argparse._SubParsersAction) -> None:
+    """Add ``emulate`` and ``bus-bench`` to ``sim2real hw``'s subcommands."""
+    emulate = cmds.add_parser(
+        "emulate",
+        help="a virtual servo chain on a pseudo-terminal (prints its device path first)",
+        description="Emulate the rig's servos, byte for byte (Protocol 2.0), on a pty. The "
+        "first line printed is the device path to pass as --port; a JSON summary is printed "
+        "when it stops (Ctrl-C, SIGTERM, --seconds or an unplug).",
+    )
+    add_rig(emulate, RIG_HELP)
+    emulate.add_argument(
+        "--physics",
+        action="store_true",
+        help="move the servos by a MuJoCo simulation of the rig's character",
+    )
+    emulate.add_argument("--terrain", default="flat", help="terrain of the physics (flat)")
+    add_servo_params(
+        emulate,
+        "with --physics: a servo-parameter file (TOML [servo]: kp_scale, kv_scale, "
+        "damping_scale, friction_scale, latency_s) that makes the servos differ from "
+        "sim2real's servo model, as a real rig's do",
+    )
+    emulate.add_argument(
+        "--wire-timing",
+        action="store_true",
+        help="delay replies by their bytes' time at the baud + return delay",
+    )
+    emulate.add_argument(
+        "--drop-id",
+        type=int,
+        action="append",
+        default=[],
+        metavar="ID",
+        help="never send this id's replies (repeatable)",
+    )
+    emulate.add_argument(
+        "--corrupt",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="corrupt each reply's CRC with probability P",
+    )
+    emulate.add_argument(
+        "--overload",
+        action="append",
+        default=[],
+        metavar="ID@T",
+        help="overload servo ID at T seconds (repeatable)",
+    )
+    emulate.add_argument(
+        "--unplug-at", type=float, default=None, metavar="T", help="close the pty at T seconds"
+    )
+    emulate.add_argument("--seconds", type=float, default=None, help="stop after X s")
+    emulate.add_argument("--seed", type=int, default=0, help="seed of --corrupt (0)")
+
+    bench = cmds.add_parser(
+        "bus-bench",
+        help="how fast the bus sustains one sync write + one sync read of every servo",
+        description="Paced at --rate, each cycle writes every goal (one sync write) and "
+        "reads every state (one sync read). Reports the rate achieved, the cycle time and "
+        "the retried and failed transfers. --emulator runs against `hw emulate` in its "
+        "own process.",
+    )
+    add_bus_flags(bench)
+    bench.add_argument(
+        "--emulator", action="store_true", help="start a virtual chain (wire timing off) and use it"
+    )
+    bench.add_argument("--wire-timing", action="store_true", help="with --emulator")
+    bench.add_argument(
+        "--rate", type=float, default=200.0, help="cycles per second (200; 0: back to back)"
+    )
+    bench.add_argument("--seconds", type=float, default=10.0, help="duration (10 s)")
+    add_json(bench)
+    emulate.set_defaults(run=cmd_emulate)
+    bench.set_defaults(run=cmd_bus_bench)
+
+
+def cmd_emulate(args: argparse.Namespace) -> int:
+    import signal
+
+    from sim2real.emulator.server import Emulator, Faults
+
+    rig = rig_from_args(args)
+    overload = {}
+    for spec in args.overload:
+        servo_id, _, at = spec.partition("@")
+        try:
+            overload[int(servo_id)] = float(at)
+        except ValueError as exc:
+            raise ConfigError(f"--overload {spec!r}: expected ID@SECONDS, e.g. 7@3.0") from exc
+    if not 0.0 <= args.corrupt <= 1.0:
+        raise ConfigError(f"--corrupt {args.corrupt}: a probability is in [0, 1]")
+    faults = Faults(
+        drop_ids=set(args.drop_id),
+        corrupt_probability=args.corrupt,
+        overload_at=overload,
+        unplug_at=args.unplug_at,
+        seed=args.seed,
+    )
+    servo = None
+    if args.servo_params is not None:
+        if not args.physics:
+            raise ConfigError("--servo-params needs --physics (the servos then move MuJoCo)")
+        from sim2real.sim.servo import load_servo_params
+
+        servo = load_servo_params(args.servo_params)
+    emulator = Emulator(
+        rig,
+        physics=args.physics,
+        wire_timing=args.wire_timing,
+        faults=faults,
+        terrain=args.terrain,
+        servo=servo,
+    )
+
+    def stop(signum: int, frame: object) -> None:
+        emulator.request_stop()
+
+    # handlers first: a SIGTERM right after the path is printed still gets the summary
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    if args.seconds is not None:
+        signal.signal(signal.SIGALRM, stop)
+        signal.setitimer(signal.ITIMER_REAL, args.seconds)
+    print(emulator.path, flush=True)
+    try:
+        emulator.serve_forever()
+    finally:
+        emulator.close()
+        print(json.dumps({**emulator.summary(), "unplugged": emulator.unplugged}), flush=True)
+    return 0
+
+
+def cmd_bus_bench(args: argparse.Namespace) -> int:
+    from sim2real.hal.bus_bench import bus_limit_hz, measure_cycles
+
+    rig = rig_from_args(args)
+    chain = EmulatorOptions(wire_timing=args.wire_timing) if args.emulator else None
+    with open_hw_bus(args, rig, emulator=chain) as bus:
+        report = measure_cycles(bus, rig, args.rate, args.seconds)
+    target = "mock" if args.mock else args.port or rig.port
+    report["target"] = "emulator" if args.emulator else target
+    report["bus_limit_hz"] = bus_limit_hz(rig)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(
+            f"{report['cycles']} cycles in {report['seconds']:.2f} s: {report['rate_hz']:.1f} Hz "
+            f"(asked {args.rate:g}); cycle mean {report['cycle_mean_ms']:.2f} ms, p99 "
+            f"{report['cycle_p99_ms']:.2f} ms; retries {report['retries']}, failed "
+            f"{report['failures']}, late cycles {report['late_cycles']}; the wire's limit at "
+            f"{rig.baud} baud: {report['bus_limit_hz']:.0f} Hz"
+        )
+    return 0 if report["failures"] == 0 else 1
