@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import shlex
 
-from sim2real.anneal import Schedule
 from sim2real.characters import character_dir
+from sim2real.optim import Schedule
 from sim2real.policy.policy_file import load_policy
 from sim2real.sim.evaluate import evaluate_policy
 from tests.sim.conftest import HIDDEN

@@ -1,6 +1,4 @@
-"""Simulated annealing with the paper's schedule (section 5): ask / tell / stop / result."""
+"""Annealing runs: an optimizer of optim/ driven over simulated episodes.
 
-from sim2real.anneal.annealer import Annealer, AnnealResult
-from sim2real.anneal.schedule import Schedule
-
-__all__ = ["AnnealResult", "Annealer", "Schedule"]
+engines.py (local threads or Ray), run.py (a run, end to end), checkpoint.py (resume).
+"""

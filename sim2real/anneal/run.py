@@ -27,12 +27,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from sim2real.anneal.annealer import Annealer, AnnealResult, LogRow
-from sim2real.anneal.chains import ChainSet
 from sim2real.anneal.checkpoint import load_checkpoint, save_checkpoint
 from sim2real.anneal.engines import make_engine, run_variants
-from sim2real.anneal.schedule import Schedule
 from sim2real.errors import ConfigError
+from sim2real.optim import Annealer, AnnealResult, ChainSet, LogRow, Schedule
 from sim2real.policy.policy_file import save_policy
 from sim2real.sim.character import Character, load_character, make_policy
 
@@ -60,7 +58,7 @@ class AnnealSettings:
         visual: "window" animates the candidates in the MuJoCo viewer as the run goes
             on; "web" serves a live page on ``web_host:web_port`` (127.0.0.1 by default).
         visual_every: the window is handed every n-th candidate.
-        chains: K chains in lockstep (anneal/chains.py); 1 is the paper's single chain,
+        chains: K chains in lockstep (optim/chains.py); 1 is the paper's single chain,
             which alone uses the ``candidates`` look-ahead. ``iterations`` counts per chain.
         scheme, exchange_every, ladder: how the chains share (independent / tempering).
         engine: "local" (threads) or "ray" (``ray_address``: a cluster; None: local Ray).

@@ -12,7 +12,7 @@ encoder ticks as the servos report them, are compared with the logged ones.
 Many servo deviations (sim/servo.py ``ServoDeviation``: kp, damping and friction
 scales, extra latency) are replayed at once as mujoco.batch per-simulation fields.
 ``fit`` anneals the deviation that minimises the replay RMSE with sim2real's own
-annealer (anneal/annealer.py), on a short schedule of its own. kv is not fitted:
+annealer (optim/), on a short schedule of its own. kv is not fitted:
 joint damping and the actuator's kv act the same on position data and damping
 (the torque-speed line) is the one the servo model derives from the data sheet.
 """
@@ -30,10 +30,8 @@ from typing import Any
 import numpy as np
 from mujoco import batch as mj_batch
 
-from sim2real.anneal.annealer import Annealer
-from sim2real.anneal.schedule import Schedule
-from sim2real.controllers.base import ParameterSpace
 from sim2real.errors import ConfigError
+from sim2real.optim import Annealer, ParameterSpace, Schedule
 from sim2real.sim.character import Character
 from sim2real.sim.servo import HISTORY_S, ServoDeviation, quantize
 

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim2real.anneal import Annealer, Schedule
-from sim2real.controllers.base import ParameterSpace
+from sim2real.optim import Annealer, ParameterSpace, Schedule
 
 
 def _space(n: int, low: float = -10.0, high: float = 10.0) -> ParameterSpace:

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from sim2real.anneal.schedule import Schedule
-from sim2real.controllers.base import ParameterSpace
+from sim2real.optim.schedule import Schedule
+from sim2real.optim.space import ParameterSpace
 
 
 @dataclass(frozen=True)
@@ -77,7 +77,7 @@ class Annealer:
         x0: the initial state; it is evaluated by the first ``ask``/``tell``.
         max_iterations: stop after this many iterations (default: the schedule's
             length); the run also stops when T reaches t_final.
-        stream: for one chain of several (anneal/chains.py): iteration i then draws
+        stream: for one chain of several (optim/chains.py): iteration i then draws
             from ``default_rng([seed, stream, i])``, so every chain has its own numbers.
         temperature_scale: the chain runs at this multiple of the schedule's T (the
             rungs of a parallel-tempering ladder); 1 for a single chain.

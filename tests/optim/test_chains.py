@@ -1,20 +1,14 @@
-"""Parallel chains: lockstep, both exchange schemes, determinism, state round trip, Ray."""
+"""Parallel chains: lockstep, both exchange schemes, determinism, state round trip."""
 
 from __future__ import annotations
 
-import importlib.util
+import hashlib
 import json
-import signal
-from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from sim2real.anneal.chains import ChainSet
-from sim2real.anneal.run import AnnealSettings, run_anneal
-from sim2real.anneal.schedule import Schedule
-from sim2real.controllers.base import ParameterSpace
+from sim2real.optim import ChainSet, ParameterSpace, Schedule
 
 N = 6
 SPACE = ParameterSpace(
@@ -87,33 +81,44 @@ def test_bad_settings_are_refused() -> None:
         _chains("annealing")
 
 
-@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs ray (sim2real[ray])")
-def test_ray_engine_matches_the_local_engine(tmp_path: Path) -> None:
-    import ray
-
-    settings = AnnealSettings(
-        character="spider",
-        out=tmp_path / "local",
-        seed=5,
-        iterations=12,
-        episode_seconds=0.5,
-        chains=2,
-        scheme="tempering",
-        exchange_every=3,
+@pytest.mark.parametrize(
+    ("scheme", "fbest", "swaps", "digest"),
+    [
+        (
+            "independent",
+            "-0x1.1994908f20ae5p-12",
+            0,
+            "dc684f315dfffe2429f4ceb02f5718fb4dfab172100b72dcfca1c5d020bb56d8",
+        ),
+        (
+            "tempering",
+            "-0x1.c15b9f57bf4b6p-10",
+            19,
+            "5a70779abca44f327970729aa64721f9b0d0a5b4bf35e36c1881693a1959bdda",
+        ),
+    ],
+)
+def test_a_run_is_pinned_bit_for_bit(scheme: str, fbest: str, swaps: int, digest: str) -> None:
+    """The numbers of main before optim/ existed (anneal/chains.py at 9905624)."""
+    optimum = np.array([1.5, -2.0, 0.25, 3.0, -0.75, 0.0])
+    space = ParameterSpace(
+        names=tuple(f"x{i}" for i in range(N)),
+        groups=("g",) * N,
+        lower=np.full(N, -5.0),
+        upper=np.full(N, 5.0),
+        periodic=np.array([False] * 5 + [True]),
     )
-    (tmp_path / "local").mkdir()
-    (tmp_path / "ray").mkdir()
-    local = run_anneal(settings, progress=False)
-    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        remote = run_anneal(replace(settings, out=tmp_path / "ray", engine="ray"), progress=False)
-    finally:
-        ray.shutdown()
-        for number, handler in handlers.items():  # ray.init installs its own
-            signal.signal(number, handler)
-    assert remote.result.fbest == local.result.fbest
-    assert np.array_equal(remote.result.xbest, local.result.xbest)
-    assert (tmp_path / "ray" / "anneal.csv").read_bytes() == (
-        tmp_path / "local" / "anneal.csv"
-    ).read_bytes()
+    schedule = Schedule(rate=0.99, moves_per_iteration=2, fitness_scale=0.5)
+    chains = ChainSet(
+        space, np.full(N, 0.2), schedule, 7, np.zeros((3, N)), scheme=scheme, exchange_every=5
+    )
+    rows = []
+    while not chains.stop():
+        rows += chains.tell(-((chains.ask() - optimum) ** 2).sum(axis=1))
+    fields = [
+        (r.iteration, r.temperature, r.fitness, r.best_fitness, r.accepted, r.candidate_fitness)
+        for r in rows
+    ]
+    assert len(rows) == 689 and chains.fbest.hex() == fbest
+    assert chains.swaps_accepted == swaps
+    assert hashlib.sha256(repr(fields).encode()).hexdigest() == digest

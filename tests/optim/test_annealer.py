@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from sim2real.anneal import Annealer, Schedule
-from sim2real.controllers.base import ParameterSpace
+from sim2real.optim import Annealer, ParameterSpace, Schedule
 
 OPTIMUM = np.array([1.5, -2.0, 0.25, 3.0, -0.75, 0.0])
 
@@ -80,3 +82,24 @@ def test_tell_must_match_ask() -> None:
     annealer.ask()
     with pytest.raises(ValueError):
         annealer.tell([1.0, 2.0])
+
+
+def _digest(rows: list) -> str:
+    fields = [
+        (r.iteration, r.temperature, r.fitness, r.best_fitness, r.accepted, r.candidate_fitness)
+        for r in rows
+    ]
+    return hashlib.sha256(repr(fields).encode()).hexdigest()
+
+
+def test_a_run_is_pinned_bit_for_bit() -> None:
+    """The numbers of main before optim/ existed (anneal/annealer.py at 9905624)."""
+    space = replace(_space(), periodic=np.array([False] * 5 + [True]))
+    schedule = Schedule(rate=0.99, moves_per_iteration=2, fitness_scale=0.5)
+    annealer = Annealer(space, np.full(6, 0.2), schedule, 7, np.full(6, 4.0))
+    rows = []
+    while not annealer.stop():
+        candidates = annealer.ask(3)
+        rows += annealer.tell(-((candidates - OPTIMUM) ** 2).sum(axis=1))
+    assert len(rows) == 689 and annealer.fbest.hex() == "-0x1.6ff8ecddbcfaap-9"
+    assert _digest(rows) == "6185ffc54743a842927d3859b20556a0254611848bb5d2561684d16476f7a07d"

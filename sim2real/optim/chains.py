@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from sim2real.anneal.annealer import Annealer, AnnealResult, LogRow
-from sim2real.anneal.schedule import Schedule
-from sim2real.controllers.base import ParameterSpace
+from sim2real.optim.annealer import Annealer, AnnealResult, LogRow
+from sim2real.optim.schedule import Schedule
+from sim2real.optim.space import ParameterSpace
 
 SCHEMES = ("independent", "tempering")
 #: the random stream of the exchanges (chains use streams 0 .. K-1)
