@@ -92,7 +92,9 @@ def eval_steps_per_s(
 
 def anneal_iterations_per_s(name: str, iterations: int, seconds: float, threads: int) -> float:
     """Iterations per second of a short ``sim2real anneal`` run (logging and files included)."""
-    from sim2real.anneal.run import AnnealSettings, run_anneal
+    from sim2real.anneal.run import run_anneal
+    from sim2real.anneal.settings import AnnealSettings
+    from sim2real.viz.run_observers import build_observers
 
     with tempfile.TemporaryDirectory() as tmp:
         settings = AnnealSettings(
@@ -104,7 +106,7 @@ def anneal_iterations_per_s(name: str, iterations: int, seconds: float, threads:
             candidates=max(1, min(threads, 4)),
             save_every=10**9,
         )
-        run = run_anneal(settings, progress=False)
+        run = run_anneal(settings, build_observers(settings), progress=False)
     return run.result.iterations / run.wall_seconds
 
 

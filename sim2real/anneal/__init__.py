@@ -1,4 +1,6 @@
 """Annealing runs: an optimizer of optim/ driven over simulated episodes.
 
-engines.py (local threads or Ray), run.py (a run, end to end), checkpoint.py (resume).
+settings.py (a run's settings, its folder, schedule and optimizer), engines.py (local
+threads or Ray), run.py (the loop), log.py (anneal.csv), checkpoint.py (resume),
+observers.py (what UIs see of a run; they live in viz/ and are handed to the run).
 """

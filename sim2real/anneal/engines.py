@@ -189,7 +189,7 @@ def make_engine(
     n_candidates: int,
     seconds: float,
 ) -> Engine:
-    """The engine ``kind`` for a run's ``settings`` (anneal/run.py AnnealSettings)."""
+    """The engine ``kind`` for a run's ``settings`` (anneal/settings.py AnnealSettings)."""
     if kind == "local":
         return LocalEngine(
             character, n_candidates, seconds, settings.seed, settings.threads, settings.randomize

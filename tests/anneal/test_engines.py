@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim2real.anneal.run import AnnealSettings, run_anneal
+from sim2real.anneal.run import run_anneal
+from sim2real.anneal.settings import AnnealSettings
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs ray (sim2real[ray])")
@@ -29,11 +30,13 @@ def test_ray_engine_matches_the_local_engine(tmp_path: Path) -> None:
     )
     (tmp_path / "local").mkdir()
     (tmp_path / "ray").mkdir()
-    local = run_anneal(settings, progress=False)
+    local = run_anneal(settings, (), progress=False)
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        remote = run_anneal(replace(settings, out=tmp_path / "ray", engine="ray"), progress=False)
+        remote = run_anneal(
+            replace(settings, out=tmp_path / "ray", engine="ray"), (), progress=False
+        )
     finally:
         ray.shutdown()
         for number, handler in handlers.items():  # ray.init installs its own

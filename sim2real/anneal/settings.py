@@ -1,0 +1,146 @@
+"""A run's settings, its output folder, and the schedule and optimizer they make.
+
+``AnnealSettings`` holds everything a run (anneal/run.py) and its observers need and is
+saved in every checkpoint, so ``sim2real anneal --resume DIR`` rebuilds the same run.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim2real.errors import ConfigError
+from sim2real.optim import Annealer, ChainSet, Schedule
+from sim2real.sim.character import Character
+
+
+@dataclass(frozen=True)
+class AnnealSettings:
+    """One run's settings. ``None`` means: take it from the character's task.toml.
+
+    Attributes:
+        candidates: candidates simulated at once (look-ahead, see Annealer); the
+            result does not depend on it.
+        threads: MuJoCo worker threads (0: all CPUs).
+        save_every: iterations between policy.json checkpoints.
+        live_dir: where to refresh anneal.png and a 2 s clip of the current best
+            (best.mp4, with best_policy.json) every ``live_every`` iterations.
+        visual: "window" animates the candidates in the MuJoCo viewer as the run goes
+            on; "web" serves a live page on ``web_host:web_port`` (127.0.0.1 by default).
+        visual_every: the window is handed every n-th candidate.
+        chains: K chains in lockstep (optim/chains.py); 1 is the paper's single chain,
+            which alone uses the ``candidates`` look-ahead. ``iterations`` counts per chain.
+        scheme, exchange_every, ladder: how the chains share (independent / tempering).
+        engine: "local" (threads) or "ray" (``ray_address``: a cluster; None: local Ray).
+            The engine never changes the result.
+        randomize: evaluate each candidate on the task's ``[randomize]`` copies
+            (domain randomization, sim/randomize.py).
+    """
+
+    character: str
+    out: Path
+    seed: int = 0
+    iterations: int | None = None
+    episode_seconds: float | None = None
+    terrain: str = "flat"
+    terrain_seed: int = 0
+    t_initial: float | None = None
+    t_final: float | None = None
+    rate: float | None = None
+    moves: int | None = None
+    fitness_scale: float | None = None
+    candidates: int = 2
+    threads: int = 0
+    save_every: int = 500
+    command: str = ""
+    live_dir: Path | None = None
+    live_every: int = 500
+    visual: str | None = None
+    web_host: str = "127.0.0.1"
+    web_port: int = 8765
+    visual_every: int = 10
+    chains: int = 1
+    scheme: str = "independent"
+    exchange_every: int = 1
+    ladder: float = 10.0
+    engine: str = "local"
+    ray_address: str | None = None
+    randomize: bool = False
+
+
+def prepare_out_dir(out: Path, force: bool = False) -> None:
+    """Create ``out``; refuse a non-empty one unless ``force``, and an unwritable one."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a directory; choose another --out")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise ConfigError(
+            f"--out {out}: directory exists and is not empty; choose another --out, or pass "
+            "--force to overwrite its files"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create the directory ({exc.strerror})") from exc
+    if not os.access(out, os.W_OK):
+        raise ConfigError(f"--out {out}: directory is not writable; choose another --out")
+
+
+def make_schedule(character: Character, settings: AnnealSettings) -> Schedule:
+    """The task's schedule with the command line's overrides applied."""
+    cfg = character.config.anneal
+
+    def pick(value: Any, default: Any) -> Any:
+        return default if value is None else value
+
+    try:
+        return Schedule(
+            t_initial=pick(settings.t_initial, cfg.t_initial),
+            t_final=pick(settings.t_final, cfg.t_final),
+            rate=pick(settings.rate, cfg.rate),
+            moves_per_iteration=pick(settings.moves, cfg.moves_per_iteration),
+            fitness_scale=pick(settings.fitness_scale, cfg.fitness_scale),
+        )
+    except ValueError as exc:
+        raise ConfigError(f"annealing schedule: {exc}") from exc
+
+
+def make_annealer(
+    character: Character, settings: AnnealSettings, schedule: Schedule
+) -> Annealer | ChainSet:
+    """One chain (the paper's) or ``settings.chains`` in lockstep, from the run's seed.
+
+    The single chain starts from ``default_rng([seed, 0])``, chain k of several from
+    ``default_rng([seed, 0, k])``.
+    """
+    space, step_k = character.controller.space, step_constants(character)
+    controller, seed = character.controller, settings.seed
+    if settings.chains <= 1:
+        x0 = controller.initial_params(np.random.default_rng([seed, 0]))
+        return Annealer(space, step_k, schedule, seed, x0, settings.iterations)
+    rngs = [np.random.default_rng([seed, 0, k]) for k in range(settings.chains)]
+    x0s = np.stack([controller.initial_params(rng) for rng in rngs])
+    try:
+        return ChainSet(
+            space,
+            step_k,
+            schedule,
+            seed,
+            x0s,
+            settings.iterations,
+            scheme=settings.scheme,
+            exchange_every=settings.exchange_every,
+            ladder=settings.ladder,
+        )
+    except ValueError as exc:
+        raise ConfigError(f"--chains/--scheme: {exc}") from exc
+
+
+def step_constants(character: Character) -> np.ndarray:
+    """k per parameter, from the task's ``[anneal.step]`` table, by parameter group."""
+    step = character.config.anneal.step
+    return np.array([step[group] for group in character.controller.space.groups])
