@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import shlex
 import sys
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -99,26 +96,26 @@ def _add_rig_flags(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _setup(log: Path, args: argparse.Namespace, n_sims: int):
+def _setup(log: Path, args: argparse.Namespace, n_sims: int) -> tuple[Any, Any]:
+    """(rig, replay of ``log`` on the rig's character for up to ``n_sims`` deviations)."""
     from sim2real.rig import default_rig_path, load_rig
     from sim2real.sim.character import load_character
-    from sim2real.sim.sysid import Replay, load_telemetry
     from sim2real.sim.terrain import check_terrain
+    from sim2real.sysid import Replay, load_telemetry
 
     check_terrain(args.terrain)
     rig = load_rig(args.rig or default_rig_path())
     telemetry = load_telemetry(log)
     character = load_character(rig.character, args.terrain)
-    return rig, character, telemetry, Replay(character, telemetry, n_sims, args.threads)
+    return rig, Replay(character, telemetry, n_sims, args.threads)
 
 
 def run_sysid(args: argparse.Namespace) -> int:
     """Run ``sysid``; returns the exit status."""
     from tqdm import tqdm
 
-    from sim2real.policy.policy_file import atomic_write_text
-    from sim2real.sim.servo import ServoDeviation, default_class_xml, model_actuator
-    from sim2real.sim.sysid import fit
+    from sim2real.sim.servo import ServoDeviation
+    from sim2real.sysid import fit, write_fit, write_report
 
     if args.iterations < 2:
         raise ConfigError(f"--iterations {args.iterations}: needs at least 2")
@@ -127,7 +124,7 @@ def run_sysid(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"--out {out}: cannot create it ({exc.strerror})") from exc
-    rig, character, telemetry, replay = _setup(args.log, args, n_sims=8)
+    rig, replay = _setup(args.log, args, n_sims=8)
     bar = tqdm(total=args.iterations, desc="sysid", unit="it", disable=args.quiet, file=sys.stderr)
 
     def progress(iteration: int, best_rmse: float) -> None:
@@ -136,40 +133,14 @@ def run_sysid(args: argparse.Namespace) -> int:
 
     result = fit(replay, iterations=args.iterations, seed=args.seed, on_iteration=progress)
     bar.close()
-    nominal = model_actuator(character.scene.model)
-    fitted = result.fitted.apply(nominal)
     command = shlex.join(["sim2real", "sysid", *sys.argv[2:]]) if sys.argv[1:2] == ["sysid"] else ""
-    note = (
-        f"fitted by sim2real sysid to {args.log} ({telemetry.seconds:.1f} s, rig {rig.name}): "
-        f"replay RMSE {result.summary()['rmse_before_deg']:.3f} -> "
-        f"{result.summary()['rmse_after_deg']:.3f} deg"
-    )
-    atomic_write_text(out / "servo_fit.toml", result.fitted.to_toml(note))
-    atomic_write_text(out / "servo_fit.xml", default_class_xml(args.class_name, fitted, note))
-    buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    writer.writerow(["iteration", "rmse_rad"])
-    writer.writerows((i, repr(r)) for i, r in result.log)
-    atomic_write_text(out / "sysid.csv", buffer.getvalue())
-    report: dict[str, Any] = {
-        "log": str(args.log),
-        "rig": str(rig.path),
-        "character": character.name,
-        "seconds_of_telemetry": telemetry.seconds,
-        "cycles": len(telemetry.t),
-        "cycles_used": int(replay.valid.sum()),
-        **result.summary(),
-        "nominal_actuator": asdict(nominal),
-        "fitted_actuator": asdict(fitted),
-        "files": [str(out / n) for n in ("servo_fit.toml", "servo_fit.xml", "sysid.csv")],
-        "command": command,
-    }
+    report = write_fit(out, result, replay, rig, args.class_name, command)
     png = _try_compare_plot(
         replay, {"nominal": ServoDeviation(), "fitted": result.fitted}, out / "compare.png"
     )
     if png is not None:
         report["files"].append(str(png))
-    atomic_write_text(out / "sysid.json", json.dumps(report, indent=2) + "\n")
+    write_report(out, report)
     if args.json:
         print(json.dumps(report))
     else:
@@ -191,7 +162,7 @@ def run_compare(args: argparse.Namespace) -> int:
     deviations = {"nominal": ServoDeviation()}
     if args.servo_params is not None:
         deviations[args.servo_params.stem] = load_servo_params(args.servo_params)
-    replay = _setup(args.telemetry, args, n_sims=len(deviations))[3]
+    _, replay = _setup(args.telemetry, args, n_sims=len(deviations))
     out = args.out or args.telemetry.with_name(args.telemetry.stem + "_compare.png")
     rmse = replay.rmse(list(deviations.values()))
     png = _try_compare_plot(replay, deviations, out, args.seconds or None)

@@ -1,4 +1,4 @@
-"""Fixtures of the simulation tests: a telemetry log made by servos that deviate."""
+"""Shared by the simulation tests (and sysid, emulator): servos that deviate, and their log."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-import pytest
 
 from sim2real.characters import character_dir
 from sim2real.policy.policy_file import load_policy
@@ -69,10 +68,3 @@ def write_log(
 
 def scene_policy() -> Path:
     return character_dir("spider") / "policy.json"
-
-
-@pytest.fixture(scope="module")
-def hidden_log(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("sysid") / "run.csv"
-    write_log(path, HIDDEN)
-    return path

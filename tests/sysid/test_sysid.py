@@ -13,7 +13,7 @@ from sim2real.cli import main
 from sim2real.errors import ConfigError
 from sim2real.sim.character import load_character
 from sim2real.sim.servo import ServoDeviation, load_servo_params
-from sim2real.sim.sysid import FIT_KEYS, Replay, fit, load_telemetry
+from sim2real.sysid import FIT_KEYS, Replay, fit, load_telemetry
 from tests.sim.conftest import HIDDEN, SETTLE_S
 
 

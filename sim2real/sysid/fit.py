@@ -1,0 +1,146 @@
+"""The fit: anneal the servo deviation whose replay best matches the telemetry.
+
+``fit`` anneals (ln kp_scale, ln damping_scale, ln friction_scale, latency) with
+sim2real's own annealer (optim/), in stages of shrinking steps, each on a short
+schedule of its own, minimising the replay RMSE (sysid/replay.py). kv is not fitted:
+joint damping and the actuator's kv act the same on position data and damping
+(the torque-speed line) is the one the servo model derives from the data sheet.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from sim2real.errors import ConfigError
+from sim2real.optim import Annealer, ParameterSpace, Schedule
+from sim2real.sim.servo import HISTORY_S, ServoDeviation
+from sim2real.sysid.replay import Replay
+
+#: the fitted parameters, in the order of the annealed vector
+FIT_KEYS = ("kp_scale", "damping_scale", "friction_scale", "latency_s")
+
+
+@dataclass(frozen=True)
+class SysidResult:
+    """What ``fit`` found.
+
+    Attributes:
+        fitted: the best deviation. rmse_before, rmse_after: replay RMSE [rad] with
+            the nominal model and with ``fitted``. log: (iteration, rmse [rad]) of the
+            annealing's current state.
+    """
+
+    fitted: ServoDeviation
+    rmse_before: float
+    rmse_after: float
+    evaluations: int
+    iterations: int
+    seconds: float
+    log: list[tuple[int, float]]
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "fitted": asdict(self.fitted),
+            "latency_ms": self.fitted.latency_s * 1000.0,
+            "rmse_before_rad": self.rmse_before,
+            "rmse_after_rad": self.rmse_after,
+            "rmse_before_deg": math.degrees(self.rmse_before),
+            "rmse_after_deg": math.degrees(self.rmse_after),
+            "rmse_reduction": 1.0 - self.rmse_after / self.rmse_before,
+            "evaluations": self.evaluations,
+            "iterations": self.iterations,
+            "seconds": self.seconds,
+        }
+
+
+def _deviation(x: np.ndarray, step_s: float) -> ServoDeviation:
+    """The deviation of annealed vector ``x``; latency in whole physics steps of ``step_s``.
+
+    MuJoCo's actuator delay holds each command for whole physics steps, so latencies
+    within one step replay alike: rounding them keeps the fit off those flat shelves.
+    """
+    return ServoDeviation(
+        kp_scale=float(math.exp(x[0])),
+        damping_scale=float(math.exp(x[1])),
+        friction_scale=float(math.exp(x[2])),
+        latency_s=round(float(x[3]) / 1000.0 / step_s) * step_s,
+    )
+
+
+def fit(
+    replay: Replay,
+    iterations: int = 400,
+    seed: int = 0,
+    on_iteration: Callable[[int, float], None] | None = None,
+    stages: tuple[float, ...] = (1.0, 0.2),
+    moves: int = 1,
+    scale: float = 0.2,
+) -> SysidResult:
+    """Anneal the servo deviation that best replays the telemetry.
+
+    The annealed vector is (ln kp_scale, ln damping_scale, ln friction_scale,
+    latency [ms]) within scales 0.25..4 and latency 0..HISTORY_S, from the nominal
+    model. The fitness is -ln(RMSE), so that the acceptance rule weighs relative
+    changes: a candidate ``scale`` (20 %) worse is kept with probability 1/e at T = 1.
+
+    Args:
+        iterations: split evenly over the stages.
+        stages: the step constants of each stage as multiples of the coarse ones
+            (0.15 in ln-scale for kp and damping, 0.3 for friction, 8 ms); each stage
+            anneals T from 1 to 0.001 and starts from the previous one's best.
+        moves: parameters moved per iteration.
+        on_iteration: called with (iteration, best RMSE [rad]) as the fit goes.
+    """
+    started = time.monotonic()
+    nominal = float(replay.rmse([ServoDeviation()])[0])
+    if not math.isfinite(nominal):
+        raise ConfigError("the nominal replay diverged: is this telemetry from this rig?")
+    wide = math.log(4.0)
+    space = ParameterSpace(
+        names=FIT_KEYS,
+        groups=("scale", "scale", "scale", "latency"),
+        lower=np.array([-wide, -wide, -wide, 0.0]),
+        upper=np.array([wide, wide, wide, HISTORY_S * 1000.0]),
+        periodic=np.zeros(4, dtype=bool),
+    )
+    coarse_k = np.array([0.15, 0.15, 0.3, 8.0])  # ln-scale, ln-scale, ln-scale, ms
+    x, f = np.zeros(4), -math.log(nominal)
+    log: list[tuple[int, float]] = []
+    evaluations = 0
+    per_stage = max(1, iterations // len(stages))
+    for stage, step_k in enumerate(coarse_k * size for size in stages):
+        schedule = Schedule(
+            t_initial=1.0,
+            t_final=0.001,
+            rate=0.001 ** (1.0 / per_stage),
+            moves_per_iteration=moves,
+            fitness_scale=scale,
+        )
+        annealer = Annealer(space, step_k, schedule, seed + stage, x, per_stage)
+        offset = stage * per_stage
+        while not annealer.stop():
+            candidates = annealer.ask(replay.n_sims)
+            rmse = replay.rmse([_deviation(c, replay.dt) for c in candidates])
+            for row in annealer.tell(-np.log(rmse)):
+                log.append((offset + row.iteration, math.exp(-row.fitness)))
+                if on_iteration is not None:
+                    on_iteration(offset + row.iteration, math.exp(-row.best_fitness))
+        result = annealer.result()
+        evaluations += result.evaluations
+        if result.fbest >= f:
+            x, f = result.xbest, result.fbest
+    return SysidResult(
+        fitted=_deviation(x, replay.dt),
+        rmse_before=nominal,
+        rmse_after=math.exp(-f),
+        evaluations=evaluations,
+        iterations=len(stages) * per_stage,
+        seconds=time.monotonic() - started,
+        log=log,
+    )

@@ -1,0 +1,131 @@
+"""The commands of a deploy run, replayed on the rig's character in MuJoCo.
+
+``Replay`` plays the logged targets (sysid/telemetry.py) to the character: it starts
+from the home keyframe, holds the home pose for ``settle_s`` (the deploy loop starts
+from rest at home), then switches each actuator's target at ``t_s + sent_ms``, physics
+step by physics step. The simulated joint angles, read at ``t_s + read_ms / 2`` and
+rounded to whole encoder ticks as the servos report them, are compared with the
+logged ones.
+
+Many servo deviations (sim/servo.py ``ServoDeviation``: kp, damping and friction
+scales, extra latency) are replayed at once as mujoco.batch per-simulation fields.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from mujoco import batch as mj_batch
+
+from sim2real.errors import ConfigError
+from sim2real.sim.character import Character
+from sim2real.sim.servo import HISTORY_S, ServoDeviation, quantize
+from sim2real.sysid.telemetry import Telemetry
+
+#: cycles whose state read took longer than this [s] (retries) are left out of the RMSE
+MAX_READ_S = 0.010
+
+
+class Replay:
+    """The commands of ``telemetry`` replayed on ``character``, for many deviations at once.
+
+    Args:
+        character: the rig's character (its scene is the nominal servo model).
+        telemetry: the run to replay.
+        n_sims: the most deviations one call replays.
+        threads: MuJoCo worker threads (0: all CPUs).
+        settle_s: time at rest in the home pose before the first cycle [s].
+    """
+
+    def __init__(
+        self,
+        character: Character,
+        telemetry: Telemetry,
+        n_sims: int,
+        threads: int = 0,
+        settle_s: float = 1.0,
+    ) -> None:
+        scene = character.scene
+        missing = [j for j in telemetry.joint_names if j not in scene.joint_names]
+        if missing:
+            raise ConfigError(
+                f"{telemetry.path}: joint(s) {', '.join(missing)} are not actuated joints of "
+                f"character {character.name!r}; pass the rig the run was logged on (--rig)"
+            )
+        self.character, self.telemetry, self.n_sims = character, telemetry, n_sims
+        model = scene.model
+        self.dt = float(model.opt.timestep)
+        self.columns = np.array([scene.joint_names.index(j) for j in telemetry.joint_names])
+        dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
+        self._servo_dofs = dofs
+        self._qpos_adr = scene.joint_qpos_adr[self.columns]
+        self._base = {
+            "gain": model.actuator_gainprm[:, 0].copy(),
+            "bias": model.actuator_biasprm[:, 1].copy(),
+            "damping": model.dof_damping[dofs].copy(),
+            "friction": model.dof_frictionloss[dofs].copy(),
+            "delay": model.actuator_delay.copy(),
+        }
+        self.batch = mj_batch.Batch(model, n_sims, threads)
+        self._fields = {
+            name: self.batch.expand(name)
+            for name in (
+                "actuator_gainprm",
+                "actuator_biasprm",
+                "dof_damping",
+                "dof_frictionloss",
+                "actuator_delay",
+            )
+        }
+        home = scene.home_qpos[scene.joint_qpos_adr]
+        self.control, self.samples = _timeline(telemetry, self.columns, home, self.dt, settle_s)
+        self.valid = telemetry.read <= MAX_READ_S
+        self.quantum = 2.0 * math.pi / 4096
+
+    def positions(self, deviations: Sequence[ServoDeviation]) -> np.ndarray:
+        """(n, T, J) simulated joint readings [rad] for each deviation, ticks included."""
+        n = len(deviations)
+        if not 1 <= n <= self.n_sims:
+            raise ValueError(f"{n} deviations; this replay holds 1..{self.n_sims}")
+        base, f = self._base, self._fields
+        for i, dev in enumerate(deviations):
+            if not 0.0 <= dev.latency_s <= HISTORY_S:
+                raise ValueError(f"latency {dev.latency_s} s outside [0, {HISTORY_S}] s")
+            f["actuator_gainprm"][i, :, 0] = base["gain"] * dev.kp_scale
+            f["actuator_biasprm"][i, :, 1] = base["bias"] * dev.kp_scale
+            f["dof_damping"][i, self._servo_dofs] = base["damping"] * dev.damping_scale
+            f["dof_frictionloss"][i, self._servo_dofs] = base["friction"] * dev.friction_scale
+            f["actuator_delay"][i] = base["delay"] + dev.latency_s
+        ids = np.arange(n)
+        self.batch.reset(ids, keyframe=self.character.scene.home_key_id)
+        record = self.batch.rollout(len(self.control), control=self.control, ids=ids)["qpos"]
+        q = record[:, self.samples][:, :, self._qpos_adr]
+        return quantize(q, self.quantum)
+
+    def rmse(self, deviations: Sequence[ServoDeviation]) -> np.ndarray:
+        """(n,) RMSE [rad] between simulated and logged positions, over every joint."""
+        error = self.positions(deviations) - self.telemetry.positions[None]
+        error = error[:, self.valid]
+        out = np.sqrt(np.mean(error**2, axis=(1, 2)))
+        return np.where(np.isfinite(out), out, np.inf)
+
+
+def _timeline(
+    telemetry: Telemetry, columns: np.ndarray, home: np.ndarray, dt: float, settle_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per physics step controls (nstep, nu), and the step recorded for each cycle."""
+    applied = settle_s + telemetry.t + telemetry.sent  # replay time each target goes out [s]
+    sampled = settle_s + telemetry.t + telemetry.read / 2.0
+    n_steps = math.ceil((sampled[-1] + dt) / dt) + 1
+    step_start = np.arange(n_steps) * dt
+    latest = np.searchsorted(applied, step_start, side="right") - 1  # cycle in force
+    control = np.repeat(home[None], n_steps, axis=0)
+    active = latest >= 0
+    sent = np.repeat(home[None], len(telemetry.t), axis=0)
+    sent[:, columns] = telemetry.targets
+    control[active] = sent[latest[active]]
+    # the state recorded after step i is at time (i + 1) dt
+    samples = np.clip(np.round(sampled / dt).astype(int) - 1, 0, n_steps - 1)
+    return control, samples
