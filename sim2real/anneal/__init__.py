@@ -1,6 +1,6 @@
-"""Simulated annealing with the paper's schedule (section 5): ask / tell / stop / result."""
+"""Annealing runs: an optimizer of optim/ driven over simulated episodes.
 
-from sim2real.anneal.annealer import Annealer, AnnealResult
-from sim2real.anneal.schedule import Schedule
-
-__all__ = ["AnnealResult", "Annealer", "Schedule"]
+settings.py (a run's settings, its folder, schedule and optimizer), engines.py (local
+threads or Ray), run.py (the loop), log.py (anneal.csv), checkpoint.py (resume),
+observers.py (what UIs see of a run; they live in viz/ and are handed to the run).
+"""
