@@ -84,10 +84,12 @@ def run_demo(
     RunSummary)``, ``("simulated", summary)``, ``("exported", (path, error_rad))``,
     ``("dry-run", None)`` before the dry-run starts, and ``("dry-run-done", summary)``.
     """
-    from sim2real.anneal.run import AnnealSettings, prepare_out_dir, run_anneal
+    from sim2real.anneal.run import run_anneal
+    from sim2real.anneal.settings import AnnealSettings, prepare_out_dir
     from sim2real.characters import character_dir
     from sim2real.policy.onnx_export import export_policy
     from sim2real.sim.evaluate import evaluate_policy
+    from sim2real.viz.run_observers import build_observers
 
     is_old_demo = (out / "anneal.csv").is_file() or not out.exists()
     prepare_out_dir(out, force=is_old_demo)
@@ -103,7 +105,7 @@ def run_demo(
         candidates=candidates,
         command=shlex.join(command),
     )
-    run = run_anneal(settings, progress=progress)
+    run = run_anneal(settings, build_observers(settings), progress=progress)
     on_stage("annealed", run)
     simulated = evaluate_policy(out / "policy.json", trials=EVALUATION_TRIALS).summary()
     on_stage("simulated", simulated)

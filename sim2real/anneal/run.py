@@ -34,7 +34,6 @@ from sim2real.anneal.settings import (
     AnnealSettings,
     make_annealer,
     make_schedule,
-    prepare_out_dir,  # noqa: F401  TODO(lead): remove after CLI port
 )
 from sim2real.errors import ConfigError
 from sim2real.optim import AnnealResult
@@ -62,7 +61,7 @@ class RunSummary:
 
 
 def resume_anneal(
-    run_dir: Path, observer_factory: ObserverFactory | None = None, progress: bool = True
+    run_dir: Path, observer_factory: ObserverFactory = lambda settings: (), progress: bool = True
 ) -> RunSummary:
     """Continue the run in ``run_dir`` from its checkpoint (settings come from there).
 
@@ -71,15 +70,13 @@ def resume_anneal(
     """
     settings, state, counters = load_checkpoint(run_dir, AnnealSettings)
     settings = replace(settings, out=Path(run_dir))
-    if observer_factory is None:  # TODO(lead): remove after CLI port (pass the factory)
-        observer_factory = _viz_observers
     observers = observer_factory(settings)
     return run_anneal(settings, observers, progress, resume=(state, counters))
 
 
 def run_anneal(
     settings: AnnealSettings,
-    observers: Sequence[RunObserver] | None = None,
+    observers: Sequence[RunObserver] = (),
     progress: bool = True,
     resume: tuple[dict[str, Any], dict[str, Any]] | None = None,
 ) -> RunSummary:
@@ -90,8 +87,6 @@ def run_anneal(
         progress: show a progress bar on stderr.
         resume: (annealer state, counters) of a checkpoint to continue from.
     """
-    if observers is None:  # TODO(lead): remove after CLI port (pass the observers)
-        observers = _viz_observers(settings)
     character = load_character(settings.character, settings.terrain, settings.terrain_seed)
     schedule = make_schedule(character, settings)
     seconds = settings.episode_seconds or character.config.episode_seconds
@@ -215,14 +210,3 @@ def _progress_bar(name: str, total: int, enabled: bool) -> tqdm:
         dynamic_ncols=True,
         mininterval=1.0,
     )
-
-
-def _viz_observers(settings: AnnealSettings) -> Sequence[RunObserver]:
-    """The command line's observers, until it hands them over itself.
-
-    TODO(lead): remove after CLI port: the CLI passes ``build_observers(settings)`` to
-    ``run_anneal`` and ``build_observers`` to ``resume_anneal``; anneal/ then imports no viz.
-    """
-    from sim2real.viz.run_observers import build_observers
-
-    return build_observers(settings)

@@ -223,16 +223,18 @@ def run_anneal_command(args: argparse.Namespace) -> int:
     argv = args.argv
     if (args.live is not None or args.visual == "web") and not os.environ.get("DISPLAY"):
         os.environ.setdefault("MUJOCO_GL", "egl")  # clips render offscreen: before mujoco loads
-    from sim2real.anneal.run import AnnealSettings, prepare_out_dir, resume_anneal, run_anneal
+    from sim2real.anneal.run import resume_anneal, run_anneal
+    from sim2real.anneal.settings import AnnealSettings, prepare_out_dir
     from sim2real.characters import character_dir
     from sim2real.sim.terrain import check_terrain
+    from sim2real.viz.run_observers import build_observers
 
     if args.resume is not None:
         if args.character is not None:
             raise ConfigError(
                 f"--resume takes the character and settings from DIR; drop {args.character!r}"
             )
-        print_run(resume_anneal(args.resume, progress=not args.quiet))
+        print_run(resume_anneal(args.resume, build_observers, progress=not args.quiet))
         return 0
     if args.character is None:
         raise ConfigError("name a character (e.g. `sim2real anneal spider`) or --resume DIR")
@@ -277,7 +279,7 @@ def run_anneal_command(args: argparse.Namespace) -> int:
         randomize=args.randomize,
         command=shlex.join(["sim2real", *argv]),
     )
-    print_run(run_anneal(settings, progress=not args.quiet))
+    print_run(run_anneal(settings, build_observers(settings), progress=not args.quiet))
     return 0
 
 

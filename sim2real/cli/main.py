@@ -13,18 +13,11 @@ import sys
 from collections.abc import Callable, Sequence
 
 from sim2real import __version__
-from sim2real.cli import anneal, bench, demo, deploy, evaluate, hw, importers, play
+from sim2real.cli import anneal, bench, demo, deploy, evaluate, hw, importers, play, sysid
 from sim2real.cli.options import SubParsers
 from sim2real.errors import ConfigError, PolicyMismatchError, Sim2RealError
 
 EXIT_USAGE = 2
-
-
-def _register_sysid(sub: SubParsers) -> None:
-    # TODO(lead): sysid moves into sim2real/cli/ with its own register()
-    from sim2real.cli_sysid import add_sysid_parsers
-
-    add_sysid_parsers(sub)
 
 
 REGISTRARS: tuple[Callable[[SubParsers], None], ...] = (
@@ -37,7 +30,7 @@ REGISTRARS: tuple[Callable[[SubParsers], None], ...] = (
     evaluate.register_characters,
     deploy.register,
     hw.register,
-    _register_sysid,
+    sysid.register,
     importers.register,
 )
 """Every command family, in the order ``sim2real --help`` lists them."""

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from sim2real.controllers.base import ParameterSpace
+from sim2real.optim import ParameterSpace
 
 
 class HoldController:

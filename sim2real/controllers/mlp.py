@@ -22,9 +22,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sim2real.config.toml_table import TomlTable
-from sim2real.controllers.base import ParameterSpace
 from sim2real.controllers.entry import ControllerType
 from sim2real.errors import ConfigError, PolicyMismatchError
+from sim2real.optim import ParameterSpace
 
 if TYPE_CHECKING:
     import onnx

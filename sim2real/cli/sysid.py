@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shlex
 import sys
 from pathlib import Path
 from typing import Any
 
+from sim2real.cli.options import SubParsers, add_json, add_rig, add_servo_params, add_threads
 from sim2real.errors import ConfigError
 
 
-def add_sysid_parsers(sub: argparse._SubParsersAction) -> None:
+def register(sub: SubParsers) -> None:
     """Add ``sysid`` and ``compare`` to the CLI's subcommands."""
     sysid = sub.add_parser(
         "sysid",
@@ -45,7 +47,7 @@ def add_sysid_parsers(sub: argparse._SubParsersAction) -> None:
         help="name of the MJCF default class in servo_fit.xml (default servo)",
     )
     sysid.add_argument("--quiet", action="store_true", help="no progress bar")
-    sysid.add_argument("--json", action="store_true", help="print the report as JSON")
+    add_json(sysid, "print the report as JSON")
     sysid.set_defaults(run=run_sysid)
 
     compare = sub.add_parser(
@@ -58,12 +60,9 @@ def add_sysid_parsers(sub: argparse._SubParsersAction) -> None:
     )
     compare.add_argument("telemetry", type=Path, help="telemetry CSV of a deploy run")
     _add_rig_flags(compare)
-    compare.add_argument(
-        "--servo-params",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="also replay with these servo parameters (TOML [servo], e.g. servo_fit.toml)",
+    add_servo_params(
+        compare,
+        "also replay with these servo parameters (TOML [servo], e.g. servo_fit.toml)",
     )
     compare.add_argument(
         "--out",
@@ -77,23 +76,18 @@ def add_sysid_parsers(sub: argparse._SubParsersAction) -> None:
         default=4.0,
         help="plot the first X s of the run (default 4; 0: all of it); RMSEs use all of it",
     )
-    compare.add_argument("--json", action="store_true", help="print the RMSEs as JSON")
+    add_json(compare, "print the RMSEs as JSON")
     compare.set_defaults(run=run_compare)
 
 
 def _add_rig_flags(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--rig",
-        type=Path,
-        default=None,
-        help="rig file the run was logged on (default: the bundled hardware/spider_rig.toml)",
+    add_rig(
+        parser, "rig file the run was logged on (default: the bundled hardware/spider_rig.toml)"
     )
     parser.add_argument(
         "--terrain", default="flat", help="the ground the run was on (default flat)"
     )
-    parser.add_argument(
-        "--threads", type=int, default=0, help="MuJoCo worker threads (default 0: all CPUs)"
-    )
+    add_threads(parser)
 
 
 def _setup(log: Path, args: argparse.Namespace, n_sims: int) -> tuple[Any, Any]:
@@ -129,7 +123,7 @@ def run_sysid(args: argparse.Namespace) -> int:
 
     def progress(iteration: int, best_rmse: float) -> None:
         bar.update(iteration - bar.n)
-        bar.set_postfix_str(f"rmse {best_rmse * 57.29578:.3f} deg")
+        bar.set_postfix_str(f"rmse {math.degrees(best_rmse):.3f} deg")
 
     result = fit(replay, iterations=args.iterations, seed=args.seed, on_iteration=progress)
     bar.close()
@@ -168,9 +162,7 @@ def run_compare(args: argparse.Namespace) -> int:
     png = _try_compare_plot(replay, deviations, out, args.seconds or None)
     report = {
         "telemetry": str(args.telemetry),
-        "rmse_deg": {
-            k: float(v) * 57.29577951308232 for k, v in zip(deviations, rmse, strict=True)
-        },
+        "rmse_deg": {k: math.degrees(float(v)) for k, v in zip(deviations, rmse, strict=True)},
         "plot": None if png is None else str(png),
     }
     if args.json:
