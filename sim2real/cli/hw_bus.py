@@ -57,9 +57,9 @@ def parse_mock_faults(specs: list[str], rig: RigConfig) -> MockFaults:
                 f"--mock-fault {spec!r}: expected missing:ID, overload:ID, timeout:ID or "
                 "model:ID=NAME"
             ) from exc
-        ids = [int(rest.partition("=")[0])]
-        if rig.joints and ids[0] not in rig.ids:
-            raise ConfigError(f"--mock-fault {spec!r}: id {ids[0]} is not in {rig.path}")
+        fault_id = int(rest.partition("=")[0])
+        if rig.joints and fault_id not in rig.ids:
+            raise ConfigError(f"--mock-fault {spec!r}: id {fault_id} is not in {rig.path}")
     return MockFaults(
         missing_ids=frozenset(missing),
         wrong_models=wrong_models,

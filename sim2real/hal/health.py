@@ -1,12 +1,13 @@
 """The servo check, once: ``sim2real hw check`` and the deploy loop's pre-flight both use it.
 
-``check_servos`` pings every servo of the rig and reads its supply voltage [V],
+``identify_servo`` pings one servo and compares its model with the rig's; both checks
+start there. ``check_servos`` (``hw check``) then reads each servo's supply voltage [V],
 temperature [°C] and Hardware Error Status one register at a time, in the table of
 the model that answered (so a servo of the wrong model is still read), and judges
 them against the rig's ``[health]`` limits. ``preflight`` is what the deploy loop
-refuses to start with: a silent servo, one of another model, a failed read or a
-latched hardware error (voltage and temperature outside the limits fail
-``hw check`` only).
+refuses to start with: a silent servo, one of another model, a failed Sync Read of the
+error and health blocks (the reads the loop itself will make), or a latched hardware
+error (voltage and temperature outside the limits fail ``hw check`` only).
 """
 
 from __future__ import annotations
@@ -50,17 +51,28 @@ class ServoCheck:
         return not self.problems
 
 
-def check_servo(bus: ServoBus, joint: RigJoint) -> ServoCheck:
-    """Ping one joint's servo, read its health and judge it (see the module docstring)."""
+def identify_servo(bus: ServoBus, joint: RigJoint) -> tuple[ServoCheck, int | None]:
+    """Ping one joint's servo: (whether it answers and is the rig's model, its model number)."""
     expected = joint.model
     info = bus.ping(joint.name)
     if info is None:
         problem = "no answer: check its cable, power and id"
-        return ServoCheck(joint.name, joint.servo_id, expected.name, problems=(problem,))
+        return ServoCheck(joint.name, joint.servo_id, expected.name, problems=(problem,)), None
     model_ok = info.model_number == expected.model_number
-    problems = [] if model_ok else [f"is a {info.model_name}, the rig expects {expected.name}"]
-    found = ServoCheck(joint.name, joint.servo_id, expected.name, info.model_name, model_ok)
-    table = (servo_model_by_number(info.model_number) or expected).table
+    problems = () if model_ok else (f"is a {info.model_name}, the rig expects {expected.name}",)
+    found = ServoCheck(
+        joint.name, joint.servo_id, expected.name, info.model_name, model_ok, problems=problems
+    )
+    return found, info.model_number
+
+
+def check_servo(bus: ServoBus, joint: RigJoint) -> ServoCheck:
+    """Ping one joint's servo, read its health and judge it (see the module docstring)."""
+    found, model_number = identify_servo(bus, joint)
+    if model_number is None:
+        return found
+    problems = list(found.problems)
+    table = (servo_model_by_number(model_number) or joint.model).table
     voltage, temperature = table["present_input_voltage"], table["present_temperature"]
     try:
         health = ServoHealth(
@@ -97,11 +109,15 @@ def check_servos(bus: ServoBus) -> list[ServoCheck]:
 def preflight(bus: ServoBus) -> list[ServoHealth]:
     """The deploy loop's pre-flight: every servo's health, or why the run must not start.
 
+    Nothing is written and torque is not touched: it pings every servo, then makes the
+    loop's own Sync Reads (Hardware Error Status of all, the health block of all), so a
+    bus on which those fail is refused before anything is configured.
+
     Raises:
         BusError: a servo does not answer, is not the rig's model, or cannot be read.
         ServoFault: a servo has a hardware error latched (its torque is off).
     """
-    checks = check_servos(bus)
+    checks = [identify_servo(bus, joint)[0] for joint in bus.rig.joints]
     problems = []
     for check in checks:
         name = describe(bus.rig.joint(check.joint), check.servo_id)
@@ -115,12 +131,7 @@ def preflight(bus: ServoBus) -> list[ServoHealth]:
             + "; ".join(problems)
             + ". Run `sim2real hw check` for details."
         )
-    health = []
-    for check in checks:
-        if check.health is None:
-            raise BusError(f"pre-flight check failed: {check.read_error}")
-        health.append(check.health)
-    fault = bus.fault_from_errors({h.joint: h.hardware_error for h in health})
+    fault = bus.fault_from_errors(bus.read_errors())
     if fault is not None:
         raise fault
-    return health
+    return bus.read_health()

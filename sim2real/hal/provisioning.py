@@ -56,7 +56,9 @@ def write_ram_settings(bus: ServoBus, joint: str) -> None:
     bus.write_register(joint, table["profile_acceleration"], gains.profile_acceleration)
     rearm_watchdog(bus, [joint])
     # map Hardware Error Status, the state block and Bus Watchdog into Indirect Data
-    bus.write_registers(joint, table["indirect_address_1"], INDIRECT_STATE)
+    bus.write_registers(
+        joint, table["indirect_address_1"], INDIRECT_STATE, label="indirect addresses"
+    )
 
 
 def rearm_watchdog(bus: ServoBus, joints: Iterable[str]) -> None:

@@ -205,8 +205,13 @@ class RegisterBus:
             f"writing {register.name} = {value} was refused",
         )
 
-    def write_registers(self, joint: str, first: Register, values: Sequence[int]) -> None:
+    def write_registers(
+        self, joint: str, first: Register, values: Sequence[int], label: str | None = None
+    ) -> None:
         """Write consecutive registers of the joint's model, from ``first`` on, in one write.
+
+        ``label`` names the block in errors ("writing the <label> failed", "<label>
+        refused"); by default the first and last register's names.
 
         Raises:
             ValueError: a value is outside its register's range, or the registers are
@@ -223,17 +228,27 @@ class RegisterBus:
                     f"{register.name} as part of a block from {first.name}"
                 )
             data += register.encode(value)
-        self._checked_write(
-            rig_joint,
-            first,
-            data,
-            f"writing {first.name}..{items[-1].name}",
-            f"{first.name}..{items[-1].name} refused",
-        )
+        what = f"the {label}" if label else f"{first.name}..{items[-1].name}"
+        refused = f"{label or what} refused"
+        self._checked_write(rig_joint, first, data, f"writing {what}", refused)
 
     def _handle(self, joint: str, register: Register) -> tuple[RigJoint, Register]:
-        """The rig joint named ``joint`` and its servo's ``register``."""
-        return self.rig.joint(joint), register
+        """The rig joint named ``joint``, and ``register`` checked against its model's table.
+
+        Raises:
+            ValueError: ``register`` is not in that model's table at that address and size
+                (a handle of another model's table; nothing is sent).
+        """
+        rig_joint = self.rig.joint(joint)
+        table = rig_joint.model.table
+        own = table.registers.get(register.name)
+        if own is None or (own.address, own.size) != (register.address, register.size):
+            raise ValueError(
+                f"{describe(rig_joint, rig_joint.servo_id)}: its {rig_joint.model.name} has no "
+                f"{register.name} at address {register.address} ({register.size} bytes); take "
+                "the register from joint.model.table"
+            )
+        return rig_joint, register
 
     def _checked_write(
         self, joint: RigJoint, first: Register, data: bytes, what: str, refused: str

@@ -9,6 +9,7 @@ import pytest
 from sim2real.errors import BusError, ServoFault
 from sim2real.hal.health import check_servos, preflight
 from sim2real.hal.mock import MockBus
+from sim2real.hal.types import TransferError
 from sim2real.rig import HealthLimits
 from sim2real.servos.clock import ManualClock
 from tests.hal.protocol_only import ProtocolOnly
@@ -71,3 +72,22 @@ def test_supply_and_temperature_limits_fail_the_check_not_the_preflight(rig) -> 
     assert check.problems[0] == "supply 11.1 V outside [11.5, 12.6] V"
     assert check.problems[1].endswith("degC above 1.0 degC")
     assert len(preflight(bus)) == len(rig.joints)  # as before the check was shared
+
+
+def test_a_bus_whose_sync_reads_fail_is_refused_before_anything_is_written(rig) -> None:
+    """The pre-flight makes the loop's own Sync Reads: pings alone would pass this bus."""
+    bus = _bus(rig)
+    writes: list[int] = []
+
+    def failing_sync_read(address: int, size: int, ids: list[int]) -> dict[int, bytes]:
+        raise TransferError("sync read: a servo did not answer")
+
+    def recording_write(servo_id: int, address: int, data: bytes) -> int:
+        writes.append(address)
+        return 0
+
+    bus._raw_sync_read = failing_sync_read
+    bus._raw_write = recording_write
+    with pytest.raises(BusError, match="hardware error sync read failed"):
+        preflight(bus)
+    assert writes == []  # no EEPROM or torque write before the refusal

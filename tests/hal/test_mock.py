@@ -133,3 +133,12 @@ def test_a_host_that_keeps_talking_keeps_the_watchdog_fed(mock_bus, clock) -> No
     state = _run(mock_bus, clock, 1.0, dt=0.05, targets={"L1_yaw": 0.45})
     assert mock_bus.servo("L1_yaw").regs["bus_watchdog"] == 5
     assert state.position["L1_yaw"] == pytest.approx(0.45, abs=0.02)
+
+
+def test_a_register_of_another_models_table_is_refused(mock_bus, rig) -> None:
+    """Registers go by handle; one at another address than the servo's own is never sent."""
+    from dataclasses import replace
+
+    own = rig.joint("L1_yaw").model.table["goal_position"]
+    with pytest.raises(ValueError, match=r"L1_yaw.*goal_position at address"):
+        mock_bus.write_register("L1_yaw", replace(own, address=own.address + 4), 0)
