@@ -151,8 +151,10 @@ def cmd_bus_bench(args: argparse.Namespace) -> int:
     chain = EmulatorOptions(wire_timing=args.wire_timing) if args.emulator else None
     with open_hw_bus(args, rig, emulator=chain) as bus:
         report = measure_cycles(bus, rig, args.rate, args.seconds)
-    target = "mock" if args.mock else args.port or rig.port
-    report["target"] = "emulator" if args.emulator else target
+    # open_bus takes the first that applies: mock, then the virtual chain, then the port
+    report["target"] = (
+        "mock" if args.mock else "emulator" if args.emulator else args.port or rig.port
+    )
     report["bus_limit_hz"] = bus_limit_hz(rig)
     if args.json:
         print(json.dumps(report))
