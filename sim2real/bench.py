@@ -106,7 +106,7 @@ def anneal_iterations_per_s(name: str, iterations: int, seconds: float, threads:
             candidates=max(1, min(threads, 4)),
             save_every=10**9,
         )
-        run = run_anneal(settings, build_observers(settings), progress=False)
+        run = run_anneal(settings, progress=False, observers=build_observers(settings))
     return run.result.iterations / run.wall_seconds
 
 

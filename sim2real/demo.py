@@ -105,7 +105,7 @@ def run_demo(
         candidates=candidates,
         command=shlex.join(command),
     )
-    run = run_anneal(settings, build_observers(settings), progress=progress)
+    run = run_anneal(settings, progress, observers=build_observers(settings))
     on_stage("annealed", run)
     simulated = evaluate_policy(out / "policy.json", trials=EVALUATION_TRIALS).summary()
     on_stage("simulated", simulated)

@@ -83,11 +83,11 @@ def test_the_root_package_imports_nothing_of_its_own() -> None:
     assert _imports(PACKAGE / "__init__.py", "sim2real") == []
 
 
-@pytest.mark.parametrize("path,module", _modules(), ids=lambda v: str(v))
-def test_imports_go_down_only(path: Path, module: str) -> None:
+def _violations(path: Path, module: str) -> list[str]:
+    """Each import of ``module`` (in ``path``) that goes sideways or up, as a sentence."""
     room = _room(module)
     if not room:
-        return
+        return []
     floor = FLOORS[room]
     wrong = []
     for line, target in _imports(path, module):
@@ -96,13 +96,32 @@ def test_imports_go_down_only(path: Path, module: str) -> None:
             continue
         if FLOORS.get(target_room, 99) >= floor:
             wrong.append(f"{path.name}:{line} imports {target} (floor {FLOORS.get(target_room)})")
-    assert not wrong, f"{module} (floor {floor}) imports at or above its floor: {wrong}"
+    return wrong
 
 
-def test_the_checker_sees_a_violation(tmp_path: Path) -> None:
+@pytest.mark.parametrize("path,module", _modules(), ids=lambda v: str(v))
+def test_imports_go_down_only(path: Path, module: str) -> None:
+    wrong = _violations(path, module)
+    assert not wrong, f"{module} (floor {FLOORS[_room(module)]}) imports at or above it: {wrong}"
+
+
+def test_the_checker_sees_violations(tmp_path: Path) -> None:
+    """Up (lazily), sideways and relative imports are named; lower floors and its own pass."""
     bad = tmp_path / "bad.py"
-    bad.write_text("def f():\n    from sim2real.viz.plots import plot_anneal\n")
-    assert _imports(bad, "sim2real.anneal.bad") == [(2, "sim2real.viz.plots.plot_anneal")]
+    bad.write_text(
+        "from sim2real.optim import Annealer\n"
+        "from sim2real.anneal.log import RunLog\n"
+        "from ..connect import open_bus\n"
+        "def f():\n"
+        "    from sim2real.viz.plots import plot_anneal\n"
+    )
+    assert _imports(bad, "sim2real.sim.bad")[-1] == (5, "sim2real.viz.plots.plot_anneal")
+    assert _violations(bad, "sim2real.anneal.bad") == [
+        "bad.py:3 imports sim2real.connect.open_bus (floor 8)",
+        "bad.py:5 imports sim2real.viz.plots.plot_anneal (floor 9)",
+    ]
+    assert len(_violations(bad, "sim2real.sim.bad")) == 3  # anneal, connect and viz are all up
+    assert _violations(bad, "sim2real.viz.bad") == []
 
 
 def test_no_import_cycles() -> None:

@@ -1,6 +1,6 @@
 """An annealing run of one character, end to end: anneal, log, checkpoint, save the best.
 
-``run_anneal(settings, observers)`` builds the character, its engine and the optimizer
+``run_anneal(settings, observers=...)`` builds the character, its engine and the optimizer
 (anneal/settings.py), then loops ask -> simulate -> tell, with a progress bar on stderr.
 It writes into ``settings.out``:
 
@@ -61,7 +61,10 @@ class RunSummary:
 
 
 def resume_anneal(
-    run_dir: Path, observer_factory: ObserverFactory = lambda settings: (), progress: bool = True
+    run_dir: Path,
+    progress: bool = True,
+    *,
+    observer_factory: ObserverFactory = lambda settings: (),
 ) -> RunSummary:
     """Continue the run in ``run_dir`` from its checkpoint (settings come from there).
 
@@ -71,20 +74,23 @@ def resume_anneal(
     settings, state, counters = load_checkpoint(run_dir, AnnealSettings)
     settings = replace(settings, out=Path(run_dir))
     observers = observer_factory(settings)
-    return run_anneal(settings, observers, progress, resume=(state, counters))
+    return run_anneal(settings, progress, observers=observers, resume=(state, counters))
 
 
 def run_anneal(
     settings: AnnealSettings,
-    observers: Sequence[RunObserver] = (),
     progress: bool = True,
+    *,
+    observers: Sequence[RunObserver] = (),
     resume: tuple[dict[str, Any], dict[str, Any]] | None = None,
 ) -> RunSummary:
     """Anneal ``settings.character`` and write the run's files into ``settings.out``.
 
     Args:
-        observers: watch the run (anneal/observers.py), called in this order.
         progress: show a progress bar on stderr.
+        observers: watch the run (anneal/observers.py), called in this order; with none,
+            only the run's own files are written (no anneal.png: that is
+            ``viz.run_observers.FinalPlot``'s).
         resume: (annealer state, counters) of a checkpoint to continue from.
     """
     character = load_character(settings.character, settings.terrain, settings.terrain_seed)

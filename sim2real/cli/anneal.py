@@ -9,6 +9,7 @@ from pathlib import Path
 
 from sim2real.cli.options import (
     SubParsers,
+    add_threads,
     default_candidates,
     int_at_least,
     non_negative_int,
@@ -159,12 +160,7 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         help="candidates simulated at once, assuming the earlier ones are "
         f"rejected (default {default_candidates()}: CPUs, at most 4)",
     )
-    perf.add_argument(
-        "--threads",
-        type=non_negative_int,
-        default=0,
-        help="MuJoCo worker threads (default 0: all CPUs)",
-    )
+    add_threads(perf)
     parser.add_argument(
         "--visual",
         nargs="?",
@@ -234,7 +230,7 @@ def run_anneal_command(args: argparse.Namespace) -> int:
             raise ConfigError(
                 f"--resume takes the character and settings from DIR; drop {args.character!r}"
             )
-        print_run(resume_anneal(args.resume, build_observers, progress=not args.quiet))
+        print_run(resume_anneal(args.resume, not args.quiet, observer_factory=build_observers))
         return 0
     if args.character is None:
         raise ConfigError("name a character (e.g. `sim2real anneal spider`) or --resume DIR")
@@ -279,7 +275,7 @@ def run_anneal_command(args: argparse.Namespace) -> int:
         randomize=args.randomize,
         command=shlex.join(["sim2real", *argv]),
     )
-    print_run(run_anneal(settings, build_observers(settings), progress=not args.quiet))
+    print_run(run_anneal(settings, not args.quiet, observers=build_observers(settings)))
     return 0
 
 

@@ -11,6 +11,7 @@ from typing import Any
 from sim2real.cli.anneal import print_run
 from sim2real.cli.evaluate import print_evaluation
 from sim2real.cli.options import SubParsers, default_candidates, non_negative_int, positive_int
+from sim2real.demo import DRY_RUN_SECONDS, run_demo
 
 
 def register(sub: SubParsers) -> None:
@@ -39,7 +40,6 @@ def register(sub: SubParsers) -> None:
 
 def run_demo_command(args: argparse.Namespace) -> int:
     """Run ``demo``; exit status (1 if the dry-run stopped on a fault)."""
-    from sim2real.demo import run_demo
 
     out: Path = args.out
     simulated: dict[str, Any] = {}
@@ -59,7 +59,7 @@ def run_demo_command(args: argparse.Namespace) -> int:
         elif stage == "dry-run":
             print(
                 "dry-run: the ONNX policy through the deploy loop, dynamixel_sdk and a virtual "
-                "servo chain moving a MuJoCo spider (10 s of real time)...",
+                f"servo chain moving a MuJoCo spider ({DRY_RUN_SECONDS:g} s of real time)...",
                 flush=True,
             )
         elif stage == "dry-run-done":
@@ -82,7 +82,7 @@ def run_demo_command(args: argparse.Namespace) -> int:
 def _print_dry_run(simulated: dict[str, Any], dry: dict[str, Any], out: Path) -> None:
     print(f"{'':28s}{'simulation':>12s}{'dry-run':>12s}")
     print(
-        f"{'distance in 10 s [m]':28s}{simulated['distance_mean_m']:12.3f}"
+        f"{f'distance in {DRY_RUN_SECONDS:g} s [m]':28s}{simulated['distance_mean_m']:12.3f}"
         f"{dry.get('distance_m', float('nan')):12.3f}"
     )
     print(

@@ -26,3 +26,4 @@ def register(sub: SubParsers) -> None:
 
     hw_rig.register(cmds)
     hw_virtual.register(cmds)
+    hw_rig.register_reboot(cmds)

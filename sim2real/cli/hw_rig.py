@@ -28,7 +28,7 @@ from sim2real.servos.models import BAUD_RATES
 
 
 def register(cmds: argparse._SubParsersAction) -> None:
-    """Add the rig tools to ``sim2real hw``'s subcommands."""
+    """Add the rig tools but ``reboot`` to ``sim2real hw``'s subcommands."""
     scan = cmds.add_parser("scan", help="find servos: ids, models, firmware")
     add_bus_flags(scan, rig=False)
     scan.add_argument(
@@ -78,12 +78,16 @@ def register(cmds: argparse._SubParsersAction) -> None:
 
     torque_off = cmds.add_parser("torque-off", help="turn every servo's torque off")
     add_bus_flags(torque_off)
+    for name, run in RUNS.items():
+        cmds.choices[name].set_defaults(run=run)
 
+
+def register_reboot(cmds: argparse._SubParsersAction) -> None:
+    """Add ``reboot`` to ``sim2real hw``'s subcommands (listed last)."""
     reboot = cmds.add_parser("reboot", help="reboot a servo to clear a shutdown")
     add_bus_flags(reboot)
     reboot.add_argument("--joint", required=True, help="joint name of the servo")
-    for name, run in COMMANDS.items():
-        cmds.choices[name].set_defaults(run=run)
+    reboot.set_defaults(run=cmd_reboot)
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
@@ -284,7 +288,7 @@ def cmd_reboot(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {
+RUNS = {
     "scan": cmd_scan,
     "check": cmd_check,
     "calibrate": cmd_calibrate,
@@ -292,5 +296,5 @@ COMMANDS = {
     "configure": cmd_configure,
     "monitor": cmd_monitor,
     "torque-off": cmd_torque_off,
-    "reboot": cmd_reboot,
 }
+"""What each rig-tool subcommand runs (``register`` sets them as the parsers' defaults)."""

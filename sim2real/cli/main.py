@@ -30,8 +30,8 @@ REGISTRARS: tuple[Callable[[SubParsers], None], ...] = (
     evaluate.register_characters,
     deploy.register,
     hw.register,
-    sysid.register,
     importers.register,
+    sysid.register,
 )
 """Every command family, in the order ``sim2real --help`` lists them."""
 

@@ -56,7 +56,7 @@ def add_json(parser: argparse.ArgumentParser, what: str = "print one JSON object
     parser.add_argument("--json", action="store_true", help=what)
 
 
-def add_threads(parser: argparse.ArgumentParser) -> None:
+def add_threads(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """``--threads N``: MuJoCo worker threads (0: all CPUs)."""
     parser.add_argument(
         "--threads",

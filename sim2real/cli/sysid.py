@@ -127,7 +127,7 @@ def run_sysid(args: argparse.Namespace) -> int:
 
     result = fit(replay, iterations=args.iterations, seed=args.seed, on_iteration=progress)
     bar.close()
-    command = shlex.join(["sim2real", "sysid", *sys.argv[2:]]) if sys.argv[1:2] == ["sysid"] else ""
+    command = shlex.join(["sim2real", *args.argv])
     report = write_fit(out, result, replay, rig, args.class_name, command)
     png = _try_compare_plot(
         replay, {"nominal": ServoDeviation(), "fitted": result.fitted}, out / "compare.png"

@@ -12,6 +12,7 @@ validates it.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -184,8 +185,17 @@ def _speed_range(table: TomlTable, key: str) -> tuple[float, float] | None:
     return speeds
 
 
-def load_task(folder: Path) -> TaskConfig:
-    """Read and validate ``folder/task.toml``."""
+def load_task(
+    folder: Path, check_controller: Callable[[TomlTable], object] | None = None
+) -> TaskConfig:
+    """Read and validate ``folder/task.toml``.
+
+    Args:
+        check_controller: validates the ``[controller]`` table where it stands in the file's
+            checks, so a file with several errors reports the same one first as it always
+            did (``sim2real.controllers.registry.controller_config``: it reads a copy and
+            leaves ``TaskConfig.controller`` unread). None: ``[controller]`` is not checked.
+    """
     path = folder / "task.toml"
     root = TomlTable(path, "", read_toml(path))
 
@@ -216,6 +226,8 @@ def load_task(folder: Path) -> TaskConfig:
 
     # [controller] belongs to the controller type it names (sim2real.controllers.registry)
     controller = root.table("controller")
+    if check_controller is not None:
+        check_controller(controller)
 
     ann = root.table("anneal")
     step_table = ann.table("step")

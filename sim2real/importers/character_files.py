@@ -174,8 +174,7 @@ def _check_loads(folder: Path, out: Path) -> None:
     if not (folder / "task.toml").is_file():
         return  # a model written alone into a folder without a task: compiled already
     try:
-        task = load_task(folder)
-        controller_config(task.controller)
+        task = load_task(folder, check_controller=controller_config)
         load_scene(task)
     except ConfigError as exc:
         message = str(exc).replace(str(folder), str(out))

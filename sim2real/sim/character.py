@@ -46,7 +46,7 @@ class Character:
 
 def load_character(name_or_path: str | Path, terrain: str = "flat", seed: int = 0) -> Character:
     """Load a bundled character by name, or a model folder by path."""
-    config = load_task(character_dir(name_or_path))
+    config = load_task(character_dir(name_or_path), check_controller=controller_config)
     controller_settings = controller_config(config.controller)
     scene = load_scene(config, terrain, seed)
     controller = make_controller(controller_settings, scene.joint_names, scene.joint_range)

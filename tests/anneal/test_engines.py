@@ -30,13 +30,11 @@ def test_ray_engine_matches_the_local_engine(tmp_path: Path) -> None:
     )
     (tmp_path / "local").mkdir()
     (tmp_path / "ray").mkdir()
-    local = run_anneal(settings, (), progress=False)
+    local = run_anneal(settings, progress=False)
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        remote = run_anneal(
-            replace(settings, out=tmp_path / "ray", engine="ray"), (), progress=False
-        )
+        remote = run_anneal(replace(settings, out=tmp_path / "ray", engine="ray"), progress=False)
     finally:
         ray.shutdown()
         for number, handler in handlers.items():  # ray.init installs its own

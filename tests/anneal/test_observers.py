@@ -45,8 +45,8 @@ def _settings(out: Path, **kwargs) -> AnnealSettings:
 
 def test_observers_hear_every_iteration_and_change_nothing(tmp_path: Path) -> None:
     recorder = Recorder()
-    watched = run_anneal(_settings(tmp_path / "a"), [recorder], progress=False)
-    alone = run_anneal(_settings(tmp_path / "b"), (), progress=False)
+    watched = run_anneal(_settings(tmp_path / "a"), False, observers=[recorder])
+    alone = run_anneal(_settings(tmp_path / "b"), False)
     log = "anneal.csv"
     assert (tmp_path / "a" / log).read_bytes() == (tmp_path / "b" / log).read_bytes()
     assert watched.result.fbest == alone.result.fbest and watched.animated == 0
@@ -60,7 +60,7 @@ def test_observers_hear_every_iteration_and_change_nothing(tmp_path: Path) -> No
 
 def test_resume_rebuilds_the_observers_from_the_checkpoint(tmp_path: Path) -> None:
     settings = _settings(tmp_path / "run", chains=2, save_every=2)
-    first = run_anneal(settings, (), progress=False)
+    first = run_anneal(settings, False)
     seen: list[AnnealSettings] = []
     recorder = Recorder()
 
@@ -68,7 +68,9 @@ def test_resume_rebuilds_the_observers_from_the_checkpoint(tmp_path: Path) -> No
         seen.append(saved)
         return [recorder]
 
-    resume_anneal(tmp_path / "run", factory, progress=False)  # a finished run: no iterations
+    resume_anneal(
+        tmp_path / "run", False, observer_factory=factory
+    )  # a finished run: no iterations
     assert seen[0].chains == 2 and seen[0].out == tmp_path / "run"
     assert recorder.calls == [("start", 6), ("end", 6)]
     assert recorder.best is not None  # the best of parallel chains is the best chain's
