@@ -50,12 +50,13 @@ class FdcConfig:
 
 def parse_config(table: TomlTable) -> FdcConfig:
     """Read the FDC's keys of a ``[controller]`` table."""
+    default = FdcConfig()
     return FdcConfig(
-        harmonics=table.integer("harmonics", 2, low=1),
-        frequency_hz=table.number("frequency_hz", 1.0, positive=True),
-        anneal_frequency=table.boolean("anneal_frequency", False),
-        frequency_range_hz=table.pair("frequency_range_hz", (0.25, 4.0)),
-        init_amplitude=table.number("init_amplitude", 0.1, low=0.0),
+        harmonics=table.integer("harmonics", default.harmonics, low=1),
+        frequency_hz=table.number("frequency_hz", default.frequency_hz, positive=True),
+        anneal_frequency=table.boolean("anneal_frequency", default.anneal_frequency),
+        frequency_range_hz=table.pair("frequency_range_hz", default.frequency_range_hz),
+        init_amplitude=table.number("init_amplitude", default.init_amplitude, low=0.0),
     )
 
 

@@ -69,7 +69,7 @@ def parse_config(table: TomlTable) -> MlpConfig:
             f"{table.where('observation_scale')}: expected {len(observations)} numbers > 0 "
             f"(one per observation, in its unit), got {scale!r}"
         )
-    hidden = table.data.pop("hidden", [4])
+    hidden = table.data.pop("hidden", list(MlpConfig.hidden))
     if not isinstance(hidden, list) or not all(
         isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden
     ):
@@ -78,8 +78,8 @@ def parse_config(table: TomlTable) -> MlpConfig:
         observations=tuple(observations),
         observation_scale=tuple(float(v) for v in scale),
         hidden=tuple(hidden),
-        weight_limit=table.number("weight_limit", 4.0, positive=True),
-        init_scale=table.number("init_scale", 0.5, low=0.0),
+        weight_limit=table.number("weight_limit", MlpConfig.weight_limit, positive=True),
+        init_scale=table.number("init_scale", MlpConfig.init_scale, low=0.0),
     )
 
 
