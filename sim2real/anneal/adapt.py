@@ -211,14 +211,14 @@ def check_settings(settings: AdaptSettings) -> None:
     t_final."""
     from sim2real.errors import PolicyMismatchError
     from sim2real.rig import load_rig
-    from sim2real.sim.character import load_character, policy_params
+    from sim2real.sim.character import load_character, load_policy_character, policy_params
     from sim2real.sysid import Replay, load_telemetry
 
     rig = load_rig(settings.rig)
     played = load_character(rig.character, settings.terrain)
     Replay(played, load_telemetry(settings.log), 1, 1)  # checks the log's joints
     policy = load_policy(settings.policy)
-    character = load_character(policy.character)
+    character = load_policy_character(policy)
     if character.name != played.name:
         raise ConfigError(
             f"--policy {settings.policy}: is for character {character.name!r}, but the rig "
@@ -299,8 +299,17 @@ def _sysid_stage(
             if stop is not None and stop.requested:
                 raise _Abandoned
 
+        def begin(name: str) -> None:
+            bar.set_description(f"sysid: {name}")
+            if stop is not None and stop.requested:
+                raise _Abandoned
+
         result = fit(
-            replay, iterations=settings.sysid_iterations, seed=settings.seed, on_iteration=advance
+            replay,
+            iterations=settings.sysid_iterations,
+            seed=settings.seed,
+            on_iteration=advance,
+            on_stage=begin,
         )
     report = write_fit(folder, result, replay, rig, command=settings.command)
     write_report(folder, report)

@@ -19,7 +19,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from sim2real.anneal.settings import servo_fit
+from sim2real.anneal.settings import controller_overrides, servo_fit
 from sim2real.config import RandomizeConfig
 from sim2real.errors import ConfigError
 from sim2real.sim.character import Character, load_character, make_runner
@@ -164,6 +164,7 @@ class RayEngine:
         servo_params: str | None = None,
         effort_penalty: float | None = None,
         effort_free: float | None = None,
+        anneal_frequency: bool = False,
     ) -> None:
         try:
             import ray
@@ -190,6 +191,7 @@ class RayEngine:
                 servo_params,
                 effort_penalty,
                 effort_free,
+                anneal_frequency,
             )
             for _ in range(n_workers)
         ]
@@ -228,10 +230,17 @@ class _RayRider:
         servo_params: str | None = None,
         effort_penalty: float | None = None,
         effort_free: float | None = None,
+        anneal_frequency: bool = False,
     ) -> None:
         servo, uncertainty = servo_fit(servo_params)
         loaded = load_character(
-            character, terrain, terrain_seed, servo, effort_penalty, effort_free
+            character,
+            terrain,
+            terrain_seed,
+            servo,
+            effort_penalty,
+            effort_free,
+            controller_overrides(anneal_frequency),
         )
         self.engine = LocalEngine(
             loaded, n_candidates, seconds, seed, 1, randomize, servo, uncertainty
@@ -274,5 +283,6 @@ def make_engine(
             servo_params=settings.servo_params,
             effort_penalty=settings.effort_penalty,
             effort_free=settings.effort_free,
+            anneal_frequency=settings.anneal_frequency,
         )
     raise ConfigError(f"--engine {kind!r}: valid engines are {', '.join(ENGINES)}")

@@ -39,6 +39,7 @@ from sim2real.anneal.log import RunLog
 from sim2real.anneal.observers import ObserverFactory, RunContext, RunObserver
 from sim2real.anneal.settings import (
     AnnealSettings,
+    controller_overrides,
     make_annealer,
     make_schedule,
     servo_fit,
@@ -121,6 +122,7 @@ def run_anneal(
         servo,
         settings.effort_penalty,
         settings.effort_free,
+        controller_overrides(settings.anneal_frequency),
     )
     schedule = make_schedule(character, settings)
     seconds = settings.episode_seconds or character.config.episode_seconds
@@ -144,6 +146,8 @@ def run_anneal(
         "effort_penalty": character.config.fitness.effort_penalty,
         "effort_free": character.config.fitness.effort_free,
     }
+    if settings.anneal_frequency:
+        provenance["anneal_frequency"] = True
     if settings.randomize:
         variants = getattr(engine, "variants", None) or run_variants(
             character, settings.seed, servo, uncertainty

@@ -50,6 +50,8 @@ class AnnealSettings:
         effort_penalty: replaces the task's ``[fitness] effort_penalty`` (fitness lost per
             unit of each servo's mean squared load above ``effort_free``); None: the task's.
         effort_free: replaces ``[fitness] effort_free`` (the effort that costs nothing).
+        anneal_frequency: anneal an FDC's base frequency too (``[controller]
+            anneal_frequency``, within its frequency_range_hz), whatever the task says.
     """
 
     character: str
@@ -86,6 +88,12 @@ class AnnealSettings:
     init_policy: str | None = None
     effort_penalty: float | None = None
     effort_free: float | None = None
+    anneal_frequency: bool = False
+
+
+def controller_overrides(anneal_frequency: bool) -> dict[str, Any]:
+    """The ``[controller]`` settings a run replaces (``load_character``'s overrides)."""
+    return {"anneal_frequency": True} if anneal_frequency else {}
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:
@@ -171,9 +179,12 @@ def initial_policy_params(character: Character, init_policy: Path | str) -> np.n
 
     path = Path(init_policy)
     try:
-        return policy_params(character, load_policy(path), path)
+        return policy_params(character, load_policy(path), path, settable_may_differ=True)
     except PolicyMismatchError as exc:
-        raise ConfigError(f"--init: {exc}") from exc
+        hint = ""
+        if "controller is fixed" in str(exc):
+            hint = "; its frequency was annealed: add --anneal-frequency"
+        raise ConfigError(f"--init: {exc}{hint}") from exc
 
 
 def servo_fit(

@@ -136,6 +136,14 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         "holds a gait near E without pushing it towards standing still",
     )
     parser.add_argument(
+        "--anneal-frequency",
+        action="store_true",
+        help="anneal the spider's (FDC's) base frequency too, within the task's "
+        "frequency_range_hz, as [controller] anneal_frequency = true would: a gait retimed "
+        "to slower or laggier servos (sim2real adapt uses it); the policy records it and "
+        "runs on the task as it is",
+    )
+    parser.add_argument(
         "--init",
         type=Path,
         default=None,
@@ -353,6 +361,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         init_policy=None if args.init is None else str(args.init),
         effort_penalty=args.effort_penalty,
         effort_free=args.effort_free,
+        anneal_frequency=args.anneal_frequency,
         command=shlex.join(["sim2real", *argv]),
     )
     return print_run(
@@ -362,13 +371,14 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
 
 def _check_fine_tune_inputs(args: argparse.Namespace) -> None:
     """Read --servo-params and --init once, so that a bad file is refused up front."""
-    from sim2real.anneal.settings import initial_policy_params, servo_fit
+    from sim2real.anneal.settings import controller_overrides, initial_policy_params, servo_fit
+    from sim2real.sim.character import load_character
 
     servo_fit(args.servo_params)
+    overrides = controller_overrides(args.anneal_frequency)
+    character = load_character(args.character, controller_overrides=overrides)
     if args.init is not None:
-        from sim2real.sim.character import load_character
-
-        initial_policy_params(load_character(args.character), args.init)
+        initial_policy_params(character, args.init)
 
 
 def print_run(run: RunSummary, stop: StopRequest | None = None) -> int:

@@ -92,10 +92,10 @@ def run_export(args: argparse.Namespace) -> int:
     """Run ``export``; exit status."""
     from sim2real.policy.onnx_export import export_policy
     from sim2real.policy.policy_file import load_policy
-    from sim2real.sim.character import load_character, policy_params
+    from sim2real.sim.character import load_policy_character, policy_params
 
     policy = load_policy(args.policy)
-    policy_params(load_character(policy.character), policy, args.policy)  # the right model?
+    policy_params(load_policy_character(policy), policy, args.policy)  # the right model?
     out, error = export_policy(args.policy, args.out, force=args.force)
     print(
         f"wrote {out} ({policy.controller_type}, {len(policy.joint_names)} joints, "

@@ -157,6 +157,7 @@ def _fit_into(out: Path, rig: Any, replay: Any, args: argparse.Namespace) -> int
         seed=args.seed,
         on_iteration=progress,
         refinement=args.refine,
+        on_stage=lambda stage: bar.set_description(f"sysid: {stage}"),
     )
     bar.close()
     command = shlex.join(["sim2real", *args.argv])
@@ -187,6 +188,9 @@ def _fit_into(out: Path, rig: Any, replay: Any, args: argparse.Namespace) -> int
                 ("friction", "friction_scale"),
             )
         )
+        if result.profile is not None:
+            low, high = result.profile.friction_interval()
+            scales += f" (friction x{low:.2f}..x{high:.2f} replays alike)"
         print(
             f"replay RMSE {report['rmse_before_deg']:.3f} deg (nominal servo model) -> "
             f"{report['rmse_after_deg']:.3f} deg (fitted), {100 * report['rmse_reduction']:.0f} % "

@@ -42,6 +42,11 @@ class ControllerType:
         onnx_graph: (controller, one parameter vector (n,)) -> the ONNX graph of the
             controller with those parameters: inputs ``time`` (1,) [s] for an open-loop
             controller, ``observation`` (1, n_obs) otherwise; output ``targets`` (J,) [rad].
+        policy_settable: fields of the config a policy file may hold other values of than
+            its task.toml (FDC: ``anneal_frequency``, so a policy whose frequency was
+            annealed runs on a task that keeps it fixed); the character a policy runs on
+            takes them from the policy's ``hyperparameters``
+            (``sim.character.load_policy_character``).
     """
 
     name: str
@@ -49,3 +54,4 @@ class ControllerType:
     build: Callable[[Any, tuple[str, ...], np.ndarray], Controller]
     from_hyperparameters: Callable[[tuple[str, ...], Mapping[str, Any]], Controller]
     onnx_graph: Callable[[Any, np.ndarray], onnx.GraphProto]
+    policy_settable: tuple[str, ...] = ()

@@ -77,3 +77,12 @@ def onnx_graph(controller: Controller, params: np.ndarray) -> onnx.GraphProto:
     if entry is None:
         raise ConfigError(f"no ONNX export for {controller.type_name!r} controllers")
     return entry.onnx_graph(controller, params)
+
+
+def policy_settings(kind: str, hyperparameters: Mapping[str, Any]) -> dict[str, Any]:
+    """The config fields a policy file of controller type ``kind`` sets for itself
+    (``ControllerType.policy_settable``), from its ``hyperparameters``; {} for an unknown
+    type or when it has none of them."""
+    entry = CONTROLLERS.get(kind)
+    settable = () if entry is None else entry.policy_settable
+    return {key: hyperparameters[key] for key in settable if key in hyperparameters}

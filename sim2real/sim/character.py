@@ -6,7 +6,8 @@ annealed parameters, and checking that a loaded policy belongs to this model.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +17,8 @@ from sim2real import __version__
 from sim2real.characters import character_dir
 from sim2real.config import TaskConfig, load_task
 from sim2real.controllers.base import Controller
-from sim2real.controllers.registry import controller_config, make_controller
-from sim2real.errors import PolicyMismatchError
+from sim2real.controllers.registry import controller_config, make_controller, policy_settings
+from sim2real.errors import ConfigError, PolicyMismatchError
 from sim2real.policy.policy_file import PolicyFile
 from sim2real.sim.rollout import EpisodeRunner
 from sim2real.sim.scene import Scene, file_sha256, load_scene
@@ -52,6 +53,7 @@ def load_character(
     servo: ServoDeviation | None = None,
     effort_penalty: float | None = None,
     effort_free: float | None = None,
+    controller_overrides: Mapping[str, Any] | None = None,
 ) -> Character:
     """Load a bundled character by name, or a model folder by path.
 
@@ -60,6 +62,9 @@ def load_character(
             --servo-params``: train on a rig's fitted servos); None: the model's own.
         effort_penalty, effort_free: replace the task.toml's ``[fitness]`` values
             (``anneal --effort-penalty/--effort-free``); None: keep it.
+        controller_overrides: replace fields of the task's ``[controller]`` section
+            (``anneal --anneal-frequency``: ``{"anneal_frequency": True}``; a policy's own
+            settings, ``load_policy_character``).
     """
     config = load_task(character_dir(name_or_path), check_controller=controller_config)
     if effort_penalty is not None:
@@ -67,6 +72,15 @@ def load_character(
     if effort_free is not None:
         config = replace(config, fitness=replace(config.fitness, effort_free=effort_free))
     controller_settings = controller_config(config.controller)
+    if controller_overrides:
+        known = {f.name for f in fields(controller_settings)}  # type: ignore[arg-type]
+        unknown = sorted(set(controller_overrides) - known)
+        if unknown:
+            raise ConfigError(
+                f"{config.path}: a {controller_settings.type!r} controller has no setting "
+                f"{', '.join(unknown)}; its settings: {', '.join(sorted(known - {'type'}))}"
+            )
+        controller_settings = replace(controller_settings, **controller_overrides)  # type: ignore[type-var]
     scene = load_scene(config, terrain, seed)
     if servo is not None:
         deviate_model(scene.model, servo)
@@ -119,8 +133,31 @@ def make_policy(character: Character, params: np.ndarray, provenance: dict[str, 
     )
 
 
-def policy_params(character: Character, policy: PolicyFile, source: Path | str) -> np.ndarray:
+def load_policy_character(
+    policy: PolicyFile,
+    terrain: str = "flat",
+    seed: int = 0,
+    servo: ServoDeviation | None = None,
+) -> Character:
+    """The character ``policy`` runs on: its task.toml, with the controller settings a
+    policy may hold for itself (``ControllerType.policy_settable``: an FDC policy whose
+    frequency was annealed) taken from the policy."""
+    overrides = policy_settings(policy.controller_type, policy.hyperparameters)
+    return load_character(policy.character, terrain, seed, servo, controller_overrides=overrides)
+
+
+def policy_params(
+    character: Character,
+    policy: PolicyFile,
+    source: Path | str,
+    settable_may_differ: bool = False,
+) -> np.ndarray:
     """The parameter vector of ``policy``, after checking it fits ``character``.
+
+    ``settable_may_differ``: the controller settings a policy may hold for itself
+    (``ControllerType.policy_settable``) may differ from the character's, as long as its
+    parameters fit the character's controller (``anneal --init`` of a fixed-frequency
+    FDC policy into a run that anneals the frequency).
 
     Raises:
         PolicyMismatchError: another character or model version, other joints, another
@@ -146,10 +183,16 @@ def policy_params(character: Character, policy: PolicyFile, source: Path | str) 
             f"{character.controller.type_name!r}"
         )
     expected = character.controller.hyperparameters()
-    if policy.hyperparameters != expected:
+    held = dict(policy.hyperparameters)
+    if settable_may_differ:  # the parameters say what they need (params_from_json checks)
+        own = policy_settings(policy.controller_type, held)
+        held.update({key: expected.get(key) for key in own})
+    if held != expected:
+        keys = sorted(k for k in held.keys() | expected.keys() if held.get(k) != expected.get(k))
+        ours = {k: policy.hyperparameters.get(k) for k in keys}
+        theirs = {k: expected.get(k) for k in keys}
         raise PolicyMismatchError(
-            f"{where} controller hyper-parameters {policy.hyperparameters} differ from the "
-            f"task's {expected}"
+            f"{where} controller hyper-parameters {ours} differ from the task's {theirs}"
         )
     if abs(policy.control_dt - character.config.control_dt) > 1e-12:
         raise PolicyMismatchError(

@@ -31,10 +31,16 @@ import numpy as np
 from sim2real.characters import character_dir
 from sim2real.controllers.hold import HoldController
 from sim2real.errors import ConfigError
-from sim2real.policy.policy_file import load_policy
+from sim2real.policy.policy_file import PolicyFile, load_policy
 from sim2real.rig import default_rig_path, load_rig
 from sim2real.servos.response import steady_temperature_c
-from sim2real.sim.character import Character, load_character, make_runner, policy_params
+from sim2real.sim.character import (
+    Character,
+    load_character,
+    load_policy_character,
+    make_runner,
+    policy_params,
+)
 from sim2real.sim.servo import deviate_model, load_servo_params
 from sim2real.sim.start import StartOffsets
 from sim2real.sim.terrain import check_terrain
@@ -115,6 +121,13 @@ def start_offsets(character: Character, trials: int, seed: int) -> StartOffsets:
     return StartOffsets(yaw, roll, speed)
 
 
+def _load(name: str | Path, policy: PolicyFile | None, terrain: str, seed: int) -> Character:
+    """The character ``policy`` runs on (with its own controller settings), or ``name``'s."""
+    if policy is None:
+        return load_character(name, terrain, seed)
+    return load_policy_character(policy, terrain, seed)
+
+
 def _passive_controller(character: Character) -> HoldController:
     """Every joint held at its home angle."""
     hold = character.scene.home_qpos[character.scene.joint_qpos_adr]
@@ -142,6 +155,7 @@ def evaluate_policy(
     deviation = None if servo_params is None else load_servo_params(servo_params)
     if passive and not str(source).endswith(".json"):
         name: str | Path = character_dir(source)
+        policy: PolicyFile | None = None
         params = np.zeros(0)
         flat = load_character(name, "flat", 0)
     else:
@@ -153,7 +167,7 @@ def evaluate_policy(
             )
         policy = load_policy(Path(source))
         name = policy.character
-        flat = load_character(name, "flat", 0)
+        flat = load_policy_character(policy, "flat", 0)
         params = np.zeros(0) if passive else policy_params(flat, policy, source)
     seconds = seconds or flat.config.episode_seconds
     noise_size = flat.config.init_noise_rad
@@ -167,7 +181,7 @@ def evaluate_policy(
     if terrain == "flat":
         groups = [(flat, list(range(trials)))]
     else:
-        groups = [(load_character(name, terrain, s), [i]) for i, s in enumerate(seeds)]
+        groups = [(_load(name, policy, terrain, s), [i]) for i, s in enumerate(seeds)]
     results: dict[str, np.ndarray] = {
         key: np.zeros(trials)
         for key in ("distance", "lateral", "fitness", "fell", "diverged", "effort")

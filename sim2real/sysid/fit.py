@@ -5,7 +5,9 @@ latency) with sim2real's own annealer (optim/), in stages of shrinking steps, ea
 a short schedule of its own, minimising the replay RMSE (sysid/replay.py): the global
 search. Then refine.py solves the least-squares problem around the best it found
 (Levenberg–Marquardt at that latency and its neighbours) and gives each parameter an
-uncertainty. kv and joint damping both act on speed; they differ where the actuator
+uncertainty, and profile.py scans friction, whose fit has local minima, for a better
+one and for the values the log cannot tell from it (the uncertainty grows to hold
+them). kv and joint damping both act on speed; they differ where the actuator
 saturates (its force range clamps kv's torque, not the joint's damping), which the
 gait does at times, so both are identifiable, kv the less well.
 """
@@ -23,6 +25,7 @@ import numpy as np
 from sim2real.errors import ConfigError
 from sim2real.optim import Annealer, ParameterSpace, Schedule
 from sim2real.sim.servo import HISTORY_S, ServoDeviation, ServoUncertainty
+from sim2real.sysid.profile import FrictionProfile, friction_profile
 from sim2real.sysid.refine import refine
 from sim2real.sysid.replay import Replay
 
@@ -49,6 +52,7 @@ class SysidResult:
     iterations: int
     seconds: float
     log: list[tuple[int, float]]
+    profile: FrictionProfile | None = None
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -64,6 +68,7 @@ class SysidResult:
             "evaluations": self.evaluations,
             "iterations": self.iterations,
             "seconds": self.seconds,
+            "friction_profile": None if self.profile is None else self.profile.summary(),
         }
 
 
@@ -91,6 +96,7 @@ def fit(
     moves: int = 1,
     scale: float = 0.2,
     refinement: int = 8,
+    on_stage: Callable[[str], None] | None = None,
 ) -> SysidResult:
     """Anneal the servo deviation that best replays the telemetry.
 
@@ -108,6 +114,7 @@ def fit(
             no uncertainty: all zero).
         moves: parameters moved per iteration.
         on_iteration: called with (iteration, best RMSE [rad]) as the fit goes.
+        on_stage: called with "refine" and "friction profile" as those stages begin.
     """
     started = time.monotonic()
     nominal = float(replay.rmse([ServoDeviation()])[0])
@@ -148,12 +155,21 @@ def fit(
         if result.fbest >= f:
             x, f = result.xbest, result.fbest
     fitted, rmse, uncertainty = _deviation(x, replay.dt), math.exp(-f), ServoUncertainty()
+    profile = None
     if refinement > 0:
+        if on_stage is not None:
+            on_stage("refine")
         refined = refine(replay, fitted, refinement)
         evaluations += refined.evaluations
         uncertainty = refined.uncertainty
         if refined.rmse <= rmse:
             fitted, rmse = refined.deviation, refined.rmse
+        if on_stage is not None:
+            on_stage("friction profile")
+        profile = friction_profile(replay, fitted, rmse)
+        evaluations += profile.evaluations
+        fitted, rmse = profile.deviation, profile.rmse
+        uncertainty = profile.widen(fitted, uncertainty)
     return SysidResult(
         fitted=fitted,
         uncertainty=uncertainty,
@@ -163,4 +179,5 @@ def fit(
         iterations=len(stages) * per_stage,
         seconds=time.monotonic() - started,
         log=log,
+        profile=profile,
     )

@@ -21,7 +21,7 @@ import numpy as np
 
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import load_policy
-from sim2real.sim.character import Character, load_character, policy_params
+from sim2real.sim.character import Character, load_policy_character, policy_params
 from sim2real.sim.terrain import check_terrain, terrain_names
 from sim2real.tasks.base import SimState
 
@@ -47,7 +47,7 @@ class Playback:
     def load(self, terrain: str, seed: int) -> None:
         """(Re)build the scene on ``terrain`` laid out from ``seed``, at the home keyframe."""
         self.terrain, self.seed = terrain, seed
-        self.character: Character = load_character(self.policy.character, terrain, seed)
+        self.character: Character = load_policy_character(self.policy, terrain, seed)
         self.params = policy_params(self.character, self.policy, self.policy_path)
         self.model = self.character.scene.model
         self.data = mujoco.MjData(self.model)
