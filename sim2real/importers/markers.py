@@ -22,7 +22,8 @@ local axes are the rotation axes. Its fields:
 ``kp`` ``kv``  position gain [N·m/rad] and damping gain [N·m·s/rad] of the actuators
 ``force``      the actuators' torque limit [N·m]
 ``damping`` ``armature`` ``frictionloss``  joint damping [N·m·s/rad], reflected rotor
-               inertia [kg·m²], dry friction [N·m]
+               inertia [kg·m²], dry friction [N·m]; default: the servo class's for an
+               actuated joint, 0 for a passive one (it has no servo)
 =============  =========================================================================
 
 A part's fields: ``density`` [kg/m³] or ``mass`` [kg] (shared among its shapes by
@@ -34,7 +35,6 @@ free joint.
 from __future__ import annotations
 
 import difflib
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,37 +42,20 @@ import numpy as np
 
 from sim2real.errors import ConfigError
 from sim2real.importers.geometry import PlacedGeom, axis_directions, place, rigid_frame
+from sim2real.importers.marker_fields import (
+    FIXED_FIELDS,
+    GAIN_FIELDS,
+    JOINT_TYPES,
+    MARKER_FIELDS,
+    MARKER_PREFIX,
+    PART_FIELDS,
+    Dof,
+    Fields,
+    parse_dofs,
+)
 from sim2real.importers.x3d import X3DObject
 
-JOINT_TYPES = {"hinge": 1, "universal": 2, "ball": 3, "fixed": 0}
-DEFAULT_AXES = {"hinge": "z", "universal": "zy", "ball": "zyx", "fixed": ""}
-MARKER_PREFIX = "joint_"
-GAIN_FIELDS = ("kp", "kv", "force", "damping", "armature", "frictionloss")
-MARKER_FIELDS = (
-    "type",
-    "parent",
-    "child",
-    "range",
-    "actuated",
-    "axes",
-    "name",
-    "dof_names",
-    "home",
-    *GAIN_FIELDS,
-)
-FIXED_FIELDS = ("type", "parent", "child", "name")
-PART_FIELDS = ("density", "mass")
 _DEF_UNSAFE = set(" \"'#,.[]\\{}")
-
-
-@dataclass(frozen=True)
-class Dof:
-    """One rotational degree of freedom: name, world axis, range [rad] or None, home [rad]."""
-
-    name: str
-    axis: np.ndarray
-    range: tuple[float, float] | None
-    home: float
 
 
 @dataclass(frozen=True)
@@ -88,6 +71,15 @@ class Joint:
     dofs: tuple[Dof, ...]
     actuated: bool
     gains: dict[str, float]
+    given: tuple[str, ...] = ()  # which of "parent", "child" the marker's fields name
+
+    def source(self, key: str) -> str:
+        """Where the parent or child came from, for messages: its field or the hierarchy."""
+        value = self.parent if key == "parent" else self.child
+        if key in self.given:
+            return f"{key} {value!r} (its {key} field)"
+        where = "the part it is inside" if key == "parent" else "the part inside it"
+        return f"{key} {value!r} ({where})"
 
 
 @dataclass(frozen=True)
@@ -113,55 +105,6 @@ class Body:
     children: list[Body] = field(default_factory=list)
 
 
-class _Fields:
-    """One object's metadata being read; errors name the file, the object and the field."""
-
-    def __init__(self, path: Path, kind: str, obj: X3DObject, known: tuple[str, ...]) -> None:
-        self.path, self.kind, self.name, self.data = path, kind, obj.name, dict(obj.fields)
-        unknown = sorted(set(self.data) - set(known))
-        if unknown:
-            raise self.error(
-                ", ".join(unknown),
-                f"unknown field(s); the fields of a {kind} are: " + ", ".join(known),
-            )
-
-    def error(self, key: str, message: str) -> ConfigError:
-        return ConfigError(f"{self.path}: {self.kind} {self.name!r}: {key}: {message}")
-
-    def text(self, key: str) -> str | None:
-        value = self.data.get(key)
-        return value if value else None
-
-    def numbers(self, key: str, counts: tuple[int, ...]) -> list[float] | None:
-        text = self.text(key)
-        if text is None:
-            return None
-        try:
-            values = [float(v) for v in text.replace(",", " ").split()]
-        except ValueError:
-            values = []
-        if len(values) not in counts or not all(math.isfinite(v) for v in values):
-            want = " or ".join(str(c) for c in counts)
-            raise self.error(key, f"expected {want} number(s), got {text!r}")
-        return values
-
-    def number(self, key: str, low: float = 0.0, positive: bool = False) -> float | None:
-        values = self.numbers(key, (1,))
-        if values is None:
-            return None
-        if values[0] < low or (positive and values[0] <= 0):
-            raise self.error(key, f"{values[0]} must be {'> 0' if positive else f'>= {low}'}")
-        return values[0]
-
-    def boolean(self, key: str, default: bool) -> bool:
-        text = self.text(key)
-        if text is None:
-            return default
-        if text.lower() not in ("true", "false", "1", "0"):
-            raise self.error(key, f"expected true or false, got {text!r}")
-        return text.lower() in ("true", "1")
-
-
 def blender_def_name(name: str) -> str:
     """A Blender object name as its X3D exporter spells it (``L1.femur`` -> ``L1_femur``)."""
     if name and name[0] in "0123456789+-":
@@ -172,48 +115,6 @@ def blender_def_name(name: str) -> str:
 def is_marker(obj: X3DObject) -> bool:
     """A joint marker: named ``joint_...`` or with a ``type`` field."""
     return obj.name.startswith(MARKER_PREFIX) or "type" in obj.fields
-
-
-def _parse_dofs(fields: _Fields, kind: str, name: str, frame: np.ndarray) -> tuple[Dof, ...]:
-    n = JOINT_TYPES[kind]
-    axes = (fields.text("axes") or DEFAULT_AXES[kind]).replace(" ", "").lower()
-    if len(axes) != n or set(axes) - set("xyz") or len(set(axes)) != n:
-        raise fields.error("axes", f"a {kind} joint needs {n} distinct letters of x, y, z")
-    names_text = fields.text("dof_names")
-    names = names_text.split() if names_text else None
-    if names is None:
-        names = [name] if n == 1 else [f"{name}_{a}" for a in axes]
-    elif len(names) != n:
-        raise fields.error("dof_names", f"a {kind} joint needs {n} names, got {names_text!r}")
-    actuated = fields.boolean("actuated", True)
-    ranges = fields.numbers("range", (2, 2 * n))
-    if ranges is None and actuated:
-        raise fields.error(
-            "range",
-            "missing field: an actuated joint needs its limits [rad], e.g. '-0.5 0.5' "
-            "(or set actuated = false for a free, unpowered joint)",
-        )
-    pairs: list[tuple[float, float] | None] = [None] * n
-    if ranges is not None:
-        pairs = (
-            [(ranges[0], ranges[1])] * n
-            if len(ranges) == 2
-            else list(zip(ranges[0::2], ranges[1::2], strict=True))
-        )
-        for lo, hi in pairs:
-            if not lo < hi:
-                raise fields.error("range", f"low {lo} must be below high {hi}")
-    homes = fields.numbers("home", (1, n)) or [0.0]
-    homes = homes * n if len(homes) == 1 else homes
-    dofs = []
-    for i, letter in enumerate(axes):
-        span = pairs[i]
-        if span is not None and not span[0] <= homes[i] <= span[1]:
-            raise fields.error(
-                "home", f"{homes[i]} rad is outside the range {span} of {names[i]}; set home"
-            )
-        dofs.append(Dof(names[i], frame[:, "xyz".index(letter)], span, homes[i]))
-    return tuple(dofs)
 
 
 def _suggest(name: str, choices: list[str]) -> str:
@@ -236,7 +137,7 @@ class _Assembler:
             above = self.objects[above].enclosing
         return above
 
-    def check_part(self, fields: _Fields, key: str, name: str) -> str:
+    def check_part(self, fields: Fields, key: str, name: str) -> str:
         name = blender_def_name(name)
         if name in self.parts:
             return name
@@ -244,7 +145,7 @@ class _Assembler:
             raise fields.error(key, f"{name!r} is a joint marker, not a part")
         raise fields.error(key, f"unknown body {name!r}" + _suggest(name, sorted(self.parts)))
 
-    def marker_child(self, marker: X3DObject, fields: _Fields) -> str:
+    def marker_child(self, marker: X3DObject, fields: Fields) -> str:
         explicit = fields.text("child")
         if explicit:
             return self.check_part(fields, "child", explicit)
@@ -273,7 +174,7 @@ class _Assembler:
             "name one with the child field, or parent the others to that one",
         )
 
-    def marker_parent(self, marker: X3DObject, fields: _Fields) -> str:
+    def marker_parent(self, marker: X3DObject, fields: Fields) -> str:
         explicit = fields.text("parent")
         if explicit:
             return self.check_part(fields, "parent", explicit)
@@ -287,7 +188,7 @@ class _Assembler:
         return above
 
     def joint(self, marker: X3DObject) -> Joint:
-        kind_fields = _Fields(self.path, "joint marker", marker, MARKER_FIELDS)
+        kind_fields = Fields(self.path, "joint marker", marker, MARKER_FIELDS)
         kind = kind_fields.text("type")
         if kind is None:
             raise kind_fields.error(
@@ -302,7 +203,7 @@ class _Assembler:
             )
         fields = kind_fields
         if kind == "fixed":
-            fields = _Fields(self.path, "fixed joint marker", marker, FIXED_FIELDS)
+            fields = Fields(self.path, "fixed joint marker", marker, FIXED_FIELDS)
         name = fields.text("name") or marker.name.removeprefix(MARKER_PREFIX)
         if not name:
             raise fields.error("name", "the joint has no name: call the marker joint_<name>")
@@ -310,7 +211,7 @@ class _Assembler:
             frame = axis_directions(marker.world)
         except ValueError as exc:
             raise fields.error("transform", f"{exc}; scale the marker evenly") from exc
-        dofs = _parse_dofs(fields, kind, name, frame) if kind != "fixed" else ()
+        dofs = parse_dofs(fields, kind, name, frame) if kind != "fixed" else ()
         gains = {}
         for key in GAIN_FIELDS:
             value = fields.number(key, positive=key in ("kp", "force"))
@@ -326,6 +227,7 @@ class _Assembler:
             dofs=dofs,
             actuated=fields.boolean("actuated", True) and kind != "fixed",
             gains=gains,
+            given=tuple(k for k in ("parent", "child") if fields.text(k)),
         )
 
     def error(self, message: str) -> ConfigError:
@@ -341,8 +243,10 @@ class _Assembler:
                 other = parent_of[joint.child].marker
                 raise self.error(
                     f"joint markers {other!r} and {joint.marker!r} both move part "
-                    f"{joint.child!r}: that closes a loop, and MuJoCo's bodies form a tree; "
-                    "remove one of them"
+                    f"{joint.child!r} ({other!r}: {parent_of[joint.child].source('child')}; "
+                    f"{joint.marker!r}: {joint.source('child')}): that closes a loop, and "
+                    "MuJoCo's bodies form a tree; change the child field of one of them or "
+                    "remove one"
                 )
             parent_of[joint.child] = joint
         body_of: dict[str, str] = {}
@@ -356,8 +260,9 @@ class _Assembler:
         for joint in joints:
             if body(joint.parent) == joint.child:
                 raise self.error(
-                    f"joint marker {joint.marker!r} connects part {joint.child!r} to itself "
-                    f"({joint.parent!r} is welded to it); name another parent"
+                    f"joint marker {joint.marker!r} connects part {joint.child!r} to itself: "
+                    f"its {joint.source('parent')} is welded to its {joint.source('child')}; "
+                    "name another part in the parent field"
                 )
         self._check_cycles(parent_of, body)
         roots = [p for p in self.parts if body(p) == p and p not in parent_of]
@@ -382,11 +287,16 @@ class _Assembler:
             while current in parent_of:
                 current = body(parent_of[current].parent)
                 if current == start:
-                    markers = [parent_of[p].marker for p in path]
+                    joints = [parent_of[p] for p in path]
                     chain = " -> ".join([*reversed(path), path[-1]])
+                    each = "; ".join(
+                        f"{j.marker!r}: {j.source('parent')}, {j.source('child')}" for j in joints
+                    )
                     raise self.error(
-                        f"joint markers {', '.join(markers)} form a cycle ({chain}): the "
-                        "bodies must form a tree with one root; remove or re-point one marker"
+                        f"joint markers {', '.join(j.marker for j in joints)} form a cycle "
+                        f"({chain}) through their parent and child fields ({each}): the "
+                        "bodies must form a tree with one root; change the parent field of "
+                        "one marker, or remove it"
                     )
                 if current in path:
                     break  # a cycle that does not pass through start: found from its own start
@@ -398,8 +308,26 @@ class _Assembler:
         pos, rot = rigid_frame(source.world)
         return Body(part, pos, rot)
 
+    def _blame_scale(self, part: str, kind: str, exc: ValueError) -> None:
+        """Raise the shear error naming the nearest object above ``part`` scaled unevenly."""
+        name = self.objects[part].enclosing
+        while name is not None:
+            obj = self.objects[name]
+            above = self.objects[obj.enclosing].world if obj.enclosing else np.eye(4)
+            linear = np.linalg.solve(above, obj.world)[:3, :3]
+            sigma = np.linalg.svd(linear, compute_uv=False)
+            if np.ptp(sigma) > 1e-4 * sigma.max():
+                scale = " ".join(f"{v:.4g}" for v in np.linalg.norm(linear, axis=0))
+                raise self.error(
+                    f"object {name!r}: its scale ({scale}) is not applied, and part {part!r} "
+                    f"inside it is turned against it, so its transform shears {part!r}'s "
+                    f"{kind}; in Blender select {name!r} and apply its scale (Ctrl-A > Scale), "
+                    "then export again"
+                ) from exc
+            name = obj.enclosing
+
     def _geoms(self, obj: X3DObject, density: float) -> list[Geom]:
-        fields = _Fields(self.path, "part", obj, PART_FIELDS)
+        fields = Fields(self.path, "part", obj, PART_FIELDS)
         mass = fields.number("mass", positive=True)
         own_density = fields.number("density", positive=True)
         if mass is not None and own_density is not None:
@@ -409,6 +337,8 @@ class _Assembler:
             try:
                 placed.append((place(shape.primitive, shape.world), shape.rgba))
             except ValueError as exc:
+                if "shears" in str(exc):
+                    self._blame_scale(obj.name, shape.primitive.kind, exc)
                 raise fields.error(
                     "shape",
                     f"{exc}; in Blender apply the scale (Ctrl-A > Scale) of every "

@@ -1,8 +1,10 @@
 """A body tree -> the character's MJCF (``<name>.xml``), checked by compiling it.
 
 The model follows the bundled characters' layout (menagerie style): the servo model
-once in a default class, one position actuator ``<joint>_act`` per actuated DOF with
-the joint's range as its ``ctrlrange``, a free joint on the root body and a ``home``
+once in a default class (for the actuated joints: a passive joint, ``actuated =
+false``, gets only the damping, armature and friction loss its marker gives, MuJoCo's
+zeros otherwise), one position actuator ``<joint>_act`` per actuated DOF with the
+joint's range as its ``ctrlrange``, a free joint on the root body and a ``home``
 keyframe in which the lowest point of the character touches z = 0.
 """
 
@@ -103,7 +105,9 @@ class _Writer:
             joint = body.joint
             local = body.rot.T @ (joint.pos - body.pos)
             for dof in joint.dofs:
-                attrs = {"name": dof.name, "class": "servo"}
+                attrs = {"name": dof.name}
+                if joint.actuated:  # a passive joint has no servo: only its marker's fields
+                    attrs["class"] = "servo"
                 if np.max(np.abs(local)) >= 5e-7:
                     attrs["pos"] = fmt(local)
                 attrs["axis"] = fmt(body.rot.T @ dof.axis)

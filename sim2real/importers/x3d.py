@@ -178,6 +178,7 @@ class _Reader:
             value = node.get("value", "")
             if _tag(node) == "MetadataString":
                 quoted = _MFSTRING.findall(value)
+                quoted = [re.sub(r"\\(.)", r"\1", q) for q in quoted]  # \" -> "
                 value = " ".join(quoted) if quoted else value
             fields[key] = value.strip()
         return fields

@@ -219,3 +219,73 @@ def test_blender_names_in_fields_are_cleaned(write_x3d) -> None:
     )
     model = _model(write_x3d(scene))
     assert model.body("right_leg").id > 0 and model.joint("x").id > 0
+
+
+def test_loop_names_the_child_field_or_the_hierarchy(write_x3d) -> None:
+    second = (
+        '<Transform DEF="joint_again_TRANSFORM">'
+        + meta(type="hinge", range="-1 1", child="left_leg")
+        + "</Transform>"
+    )
+    message = _error(write_x3d, body(leg("left", 0.05) + second))
+    assert "'joint_left_hip': child 'left_leg' (the part inside it)" in message
+    assert "'joint_again': child 'left_leg' (its child field)" in message
+
+
+def test_cycle_names_the_parent_and_child_fields(write_x3d) -> None:
+    a = part("a", "1 0 0", '<Sphere radius="0.01"/>')
+    b = part("b", "2 0 0", '<Sphere radius="0.01"/>')
+    ab, ba = (
+        f'<Transform DEF="joint_{p}{c}_TRANSFORM">'
+        + meta(type="hinge", range="-1 1", parent=p, child=c)
+        + "</Transform>"
+        for p, c in ("ab", "ba")
+    )
+    message = _error(write_x3d, two_legs() + a + b + ab + ba)
+    assert "'joint_ab': parent 'a' (its parent field), child 'b' (its child field)" in message
+    assert "'joint_ba': parent 'b' (its parent field), child 'a' (its child field)" in message
+    assert "change the parent field of one marker" in message
+
+
+def test_self_loop_names_the_parent_field(write_x3d) -> None:
+    fields = {"type": "hinge", "range": "-1 1", "parent": "left_leg", "child": "body"}
+    message = _error(write_x3d, body(leg("left", 0.05, fields)))
+    assert "parent 'left_leg' (its parent field) is welded to its child 'body'" in message
+
+
+TAIL = (  # a passive hinge about MuJoCo y at the body's back; the tail sticks out along -x
+    '<Transform DEF="joint_tail_TRANSFORM" translation="0.1 0 0">{meta}'
+    '<Transform DEF="tail_TRANSFORM" translation="0.06 0 0" rotation="0 0 1 1.5707963">'
+    '<Shape><Cylinder radius="0.005" height="0.1"/></Shape></Transform></Transform>'
+)
+
+
+def _swing(path, joint: str, seconds: float) -> float:
+    """The most [rad] ``joint`` turns in ``seconds`` with the root body held in the air."""
+    xml, _ = x3d_to_mjcf(path, "robot")
+    xml = xml.replace('<freejoint name="root" />', "").split("<keyframe>")[0] + "</mujoco>"
+    model = mujoco.MjModel.from_xml_string(xml)  # no free joint: the body is fixed
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # the tail may touch the body
+    data = mujoco.MjData(model)
+    angles = []
+    for _ in range(round(seconds / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+        angles.append(abs(data.qpos[model.joint(joint).qposadr[0]]))
+    return float(max(angles))
+
+
+def test_passive_joint_gets_only_what_its_marker_says(write_x3d) -> None:
+    tail = TAIL.format(meta=meta(type="hinge", actuated="false"))
+    path = write_x3d(body(leg("left", 0.05) + tail))
+    model = _model(path)
+    dof = model.joint("tail").dofadr[0]
+    assert model.dof_armature[dof] == model.dof_frictionloss[dof] == model.dof_damping[dof] == 0
+    servo = model.joint("left_hip").dofadr[0]  # an actuated joint keeps the servo class
+    assert np.isclose(model.dof_armature[servo], 0.0053)
+    assert np.isclose(model.dof_frictionloss[servo], 0.03)
+    assert _swing(path, "tail", 2.0) > 0.1  # it swings under gravity (main: 0.002 rad)
+    given = meta(type="hinge", actuated="false", damping="0.01", frictionloss="0.002")
+    model = _model(write_x3d(body(leg("left", 0.05) + TAIL.format(meta=given))))
+    dof = model.joint("tail").dofadr[0]
+    assert np.isclose(model.dof_damping[dof], 0.01) and model.dof_armature[dof] == 0
+    assert np.isclose(model.dof_frictionloss[dof], 0.002)

@@ -160,8 +160,25 @@ def test_sheared_shape_says_to_apply_scale(write_x3d) -> None:
         '<Transform DEF="leg_TRANSFORM" rotation="0 0 1 0.5">'
         '<Shape><Box size="0.02 0.02 0.02"/></Shape></Transform></Transform></Transform>'
     )
-    with pytest.raises(ConfigError, match=r"part 'leg'.*shears.*Ctrl-A > Scale"):
+    with pytest.raises(ConfigError, match=r"part 'leg'.*shears.*Ctrl-A > Scale") as info:
         x3d_to_mjcf(write_x3d(body(sheared)), "robot")
+    assert "object 'squash': its scale (1 3 1) is not applied" in str(info.value)
+
+
+def test_shear_names_the_part_whose_scale_was_not_applied(write_x3d) -> None:
+    # the body's scale is not applied; a marker turned inside it; a leg inside the marker
+    leg = (
+        '<Transform DEF="joint_j_TRANSFORM" rotation="0 0 1 0.5">'
+        + meta(type="hinge", range="-1 1")
+        + '<Transform DEF="leg_TRANSFORM" translation="0 -0.05 0">'
+        '<Shape><Box size="0.02 0.1 0.02"/></Shape></Transform></Transform>'
+    )
+    scene = body(leg).replace('translation="0 0.1 0">', 'translation="0 0.1 0" scale="2 1 1">')
+    with pytest.raises(ConfigError) as info:
+        x3d_to_mjcf(write_x3d(scene), "robot")
+    message = str(info.value)
+    assert message.split(".x3d: ")[1].startswith("object 'body': its scale (2 1 1) is not")
+    assert "shears 'leg''s box" in message and "select 'body'" in message
 
 
 @pytest.mark.parametrize(
