@@ -4,10 +4,15 @@ It builds what a person would build by hand in Blender: parts from the Cube, Cyl
 and UV Sphere primitives (their scale applied), joint markers (small cubes named
 joint_<name>, local axes on the rotation axes) with custom properties, parented into
 a hierarchy. Legs are linked duplicates (one mesh each for femur, tibia, foot). Then
-it exports with sim2real's Blender export script (the X3D add-on plus the custom
-properties as metadata). Run inside Blender, with the X3D add-on enabled::
+it exports with sim2real's Blender export script (which writes the X3D itself: no
+add-on needed). Run it with the ``blender`` binary or with the ``bpy`` module::
 
     blender --background --python make_hexapod.py -- hexapod.x3d
+    python make_hexapod.py -- hexapod.x3d
+
+(``hexapod.x3d`` in this folder was exported by Blender 4.2 with the X3D add-on and
+the earlier script; tests/importers/test_blender_bpy.py re-exports this scene with
+today's script and checks it imports to the same ``hexapod.xml``.)
 
 Units: m, kg, rad. World: Blender's (Z up, the hexapod faces +X).
 """
@@ -154,8 +159,6 @@ def build() -> None:
 def main() -> None:
     argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else []
     out = Path(argv[0] if argv else "hexapod.x3d").resolve()
-    if not hasattr(bpy.ops.export_scene, "x3d"):
-        raise SystemExit("enable the X3D add-on first: Edit > Preferences > Add-ons (Extensions)")
     build()
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "sim2real" / "importers"))
     import blender_export

@@ -14,8 +14,8 @@ MetadataBoolean). The root objects carry Blender's axis conversion to X3D's Y up
 so MuJoCo's world is Blender's. Every object of the view layer is written, hidden ones
 too (markers are often hidden while modelling); exclude a collection to leave it out.
 It is the paper's "customized X3D exporter", kept small; it runs on Blender 3.6 to 5.x,
-headless and offline. Nothing here imports sim2real or MuJoCo, only numpy (which
-Blender ships).
+headless and offline. Nothing here imports sim2real, numpy or MuJoCo: it runs in any
+Blender's Python.
 
 From the ``blender`` binary::
 
@@ -34,18 +34,19 @@ where this file is.
 
 from __future__ import annotations
 
+import math
 import sys
+from array import array
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-import numpy as np
+Matrix = list[list[float]]
 
 #: Blender (x, y, z) -> X3D (-x, z, y): the X3D add-on's default axis conversion
 #: (Forward Z, Up Y); ``sim2real.importers.geometry.X3D_TO_MUJOCO`` is its inverse.
-BLENDER_TO_X3D = np.array(
-    [[-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
-)
+BLENDER_TO_X3D = [[-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0, 0, 0, 1.0]]
 _DEF_UNSAFE = set(" \"'#,.[]\\{}")
 _MESH_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 
@@ -72,9 +73,9 @@ class SceneObject:
 
     name: str
     parent: str | None
-    world: np.ndarray
+    world: Sequence[Sequence[float]]
     mesh: str | None = None
-    points: np.ndarray | None = None
+    points: Sequence[Sequence[float]] | None = None
     faces: list[list[int]] = field(default_factory=list)
     rgba: tuple[float, ...] | None = None
     properties: dict[str, object] = field(default_factory=dict)
@@ -90,49 +91,125 @@ def clean_def(name: str) -> str:
 
 
 def _num(values) -> str:
-    return " ".join(f"{float(v) + 0.0:.9g}" for v in np.ravel(values))
+    return " ".join(f"{float(v) + 0.0:.9g}" for v in values)
 
 
-def _axis_angle(rot: np.ndarray) -> np.ndarray:
+# 3x3 and 4x4 matrix arithmetic in plain Python (lists of rows): Blender's Python may
+# lack numpy (Debian's blender package does without python3-numpy).
+def _matrix(rows, n: int) -> Matrix:
+    return [[float(rows[i][j]) for j in range(n)] for i in range(n)]
+
+
+def _mul(a: Matrix, b: Matrix) -> Matrix:
+    return [
+        [sum(a[i][k] * b[k][j] for k in range(len(b))) for j in range(len(b[0]))]
+        for i in range(len(a))
+    ]
+
+
+def _t(a: Matrix) -> Matrix:
+    return [list(col) for col in zip(*a, strict=True)]
+
+
+def _det(a: Matrix) -> float:
+    return (
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    )
+
+
+def _inv3(a: Matrix) -> Matrix:
+    det = _det(a)
+    cof = [
+        [
+            a[(j + 1) % 3][(i + 1) % 3] * a[(j + 2) % 3][(i + 2) % 3]
+            - a[(j + 1) % 3][(i + 2) % 3] * a[(j + 2) % 3][(i + 1) % 3]
+            for j in range(3)
+        ]
+        for i in range(3)
+    ]
+    return [[c / det for c in row] for row in cof]
+
+
+def _relative(parent: Matrix, child: Matrix) -> Matrix:
+    """parent^-1 @ child for 4x4 affine matrices."""
+    inv = _inv3([row[:3] for row in parent[:3]])
+    shift = [-sum(inv[i][k] * parent[k][3] for k in range(3)) for i in range(3)]
+    inverse = [[*inv[i], shift[i]] for i in range(3)] + [[0.0, 0.0, 0.0, 1.0]]
+    return _mul(inverse, child)
+
+
+def _axis_angle(rot: Matrix) -> list[float]:
     """X3D SFRotation (x y z angle [rad]) of a 3x3 rotation matrix."""
-    angle = float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0)))
+    trace = rot[0][0] + rot[1][1] + rot[2][2]
+    angle = math.acos(max(-1.0, min(1.0, (trace - 1.0) / 2.0)))
     if angle < 1e-12:
-        return np.array([0.0, 0.0, 1.0, 0.0])
-    axis = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
-    if np.linalg.norm(axis) < 1e-6:  # near pi: the axis from the symmetric part
-        sym = (rot + np.eye(3)) / 2.0
-        axis = sym[:, int(np.argmax(np.diag(sym)))]
-    return np.array([*(axis / np.linalg.norm(axis)), angle])
+        return [0.0, 0.0, 1.0, 0.0]
+    axis = [rot[2][1] - rot[1][2], rot[0][2] - rot[2][0], rot[1][0] - rot[0][1]]
+    if math.hypot(*axis) < 1e-6:  # near pi: the axis from the symmetric part (R + I) / 2
+        i = max(range(3), key=lambda k: rot[k][k])
+        axis = [(rot[j][i] + (1.0 if j == i else 0.0)) / 2.0 for j in range(3)]
+    norm = math.hypot(*axis)
+    return [*(v / norm for v in axis), angle]
 
 
-def transform_attributes(matrix: np.ndarray) -> dict[str, str]:
+def _polar(linear: Matrix) -> tuple[Matrix, list[float], Matrix]:
+    """linear = R @ V @ diag(s) @ V^T: rotation R, scales s, rotation V (det +1 each)."""
+    sign = -1.0 if _det(linear) < 0 else 1.0  # a mirror: all three scales negative
+    q = [[sign * v for v in row] for row in linear]
+    for _ in range(100):  # Newton's iteration for the polar factor: q <- (q + q^-T) / 2
+        inv_t = _t(_inv3(q))
+        new = [[(q[i][j] + inv_t[i][j]) / 2.0 for j in range(3)] for i in range(3)]
+        done = max(abs(new[i][j] - q[i][j]) for i in range(3) for j in range(3)) < 1e-15
+        q = new
+        if done:
+            break
+    p = _mul(_t(q), [[sign * v for v in row] for row in linear])  # symmetric positive
+    p = [[(p[i][j] + p[j][i]) / 2.0 for j in range(3)] for i in range(3)]
+    v = [[1.0 if i == j else 0.0 for j in range(3)] for i in range(3)]
+    for _ in range(50):  # cyclic Jacobi: p = v diag v^T
+        off = max(abs(p[0][1]), abs(p[0][2]), abs(p[1][2]))
+        if off < 1e-15 * max(abs(p[i][i]) for i in range(3)):
+            break
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            if p[i][j] == 0.0:
+                continue
+            theta = 0.5 * math.atan2(2.0 * p[i][j], p[j][j] - p[i][i])
+            c, s = math.cos(theta), math.sin(theta)
+            g = [[1.0 if a == b else 0.0 for b in range(3)] for a in range(3)]
+            g[i][i], g[j][j], g[i][j], g[j][i] = c, c, s, -s
+            p, v = _mul(_mul(_t(g), p), g), _mul(v, g)
+    if _det(v) < 0:
+        v = [[row[0], row[1], -row[2]] for row in v]
+    return q, [sign * p[i][i] for i in range(3)], v
+
+
+def transform_attributes(matrix: Sequence[Sequence[float]]) -> dict[str, str]:
     """The X3D Transform fields that make the 4x4 affine ``matrix`` exactly.
 
     ``translation``, ``rotation``, ``scale`` and, only when the matrix shears (a rotated
     child of an unevenly scaled parent), ``scaleOrientation``: X3D's
     T * R * SR * S * SR^-1 is the polar decomposition, so any matrix can be written.
+
+    Raises:
+        ValueError: the matrix scales an axis to zero.
     """
-    linear = np.asarray(matrix, dtype=float)[:3, :3]
-    scale = np.linalg.norm(linear, axis=0)
-    if np.any(scale < 1e-12):
+    m = _matrix(matrix, 4)
+    linear = [row[:3] for row in m[:3]]
+    scale = [math.sqrt(sum(linear[i][j] ** 2 for i in range(3))) for j in range(3)]
+    if min(scale) < 1e-12 or abs(_det(linear)) < 1e-12 * max(scale) ** 3:
         raise ValueError("the object is scaled to zero along an axis")
-    rot = linear / scale
+    rot = [[linear[i][j] / scale[j] for j in range(3)] for i in range(3)]
+    gram = _mul(_t(rot), rot)
     orientation = None
-    if np.max(np.abs(rot.T @ rot - np.eye(3))) > 1e-9:  # sheared: polar decomposition
-        u, sigma, vt = np.linalg.svd(linear)
-        if np.linalg.det(vt) < 0:
-            vt[2] *= -1.0
-            u[:, 2] *= -1.0
-        if np.linalg.det(u) < 0:  # a mirror: one negative scale
-            u[:, 2] *= -1.0
-            sigma[2] *= -1.0
-        scale = sigma
-        rot, orientation = u @ vt, vt.T
-    elif np.linalg.det(rot) < 0:  # a mirror: one negative scale
-        rot = rot @ np.diag([1.0, 1.0, -1.0])
-        scale = scale * np.array([1.0, 1.0, -1.0])
+    if max(abs(gram[i][j] - (i == j)) for i in range(3) for j in range(3)) > 1e-9:
+        rot, scale, orientation = _polar(linear)  # sheared
+    elif _det(rot) < 0:  # a mirror: one negative scale
+        rot = [[row[0], row[1], -row[2]] for row in rot]
+        scale = [scale[0], scale[1], -scale[2]]
     attrs = {
-        "translation": _num(np.asarray(matrix, dtype=float)[:3, 3]),
+        "translation": _num(m[i][3] for i in range(3)),
         "rotation": _num(_axis_angle(rot)),
         "scale": _num(scale),
     }
@@ -183,14 +260,14 @@ class _Writer:
                 )
             defs[def_name] = obj.name
             self.children.setdefault(obj.parent, []).append(obj)
-        self.worlds = {obj.name: np.asarray(obj.world, dtype=float) for obj in objects}
+        self.worlds = {obj.name: _matrix(obj.world, 4) for obj in objects}
         self.lines: list[str] = []
 
     def transform(self, obj: SceneObject, indent: str) -> None:
         if obj.parent is None:
-            local = BLENDER_TO_X3D @ self.worlds[obj.name]
+            local = _mul(BLENDER_TO_X3D, self.worlds[obj.name])
         else:
-            local = np.linalg.solve(self.worlds[obj.parent], self.worlds[obj.name])
+            local = _relative(self.worlds[obj.parent], self.worlds[obj.name])
         try:
             attrs = transform_attributes(local)
         except ValueError as exc:
@@ -226,7 +303,7 @@ class _Writer:
                 f'transparency="{_num([round(1.0 - alpha, 6)])}" /></Appearance>'
             )
         index = " ".join(" ".join(str(i) for i in face) + " -1" for face in obj.faces)
-        points = " ".join(f"{float(v) + 0.0:.7g}" for v in np.ravel(obj.points))
+        points = " ".join(f"{float(v) + 0.0:.7g}" for point in obj.points for v in point)
         self.lines.append(f'{inner}<IndexedFaceSet solid="false" coordIndex="{index}">')
         self.lines.append(f'{inner}\t<Coordinate point="{points}" />')
         self.lines.append(f"{inner}</IndexedFaceSet>")
@@ -255,6 +332,11 @@ def write_x3d(objects: list[SceneObject], filename: str, generator: str) -> str:
     return "\n".join(writer.lines)
 
 
+def count_with_properties(objects: list[SceneObject]) -> int:
+    """How many of ``objects`` have custom properties to write (``_``-names are not)."""
+    return sum(1 for obj in objects if any(not k.startswith("_") for k in obj.properties))
+
+
 def _properties(obj) -> dict[str, object]:  # pragma: no cover - needs bpy
     values = {}
     for key in obj.keys():  # noqa: SIM118 - an ID's custom properties
@@ -278,16 +360,16 @@ def scene_objects(context) -> list[SceneObject]:  # pragma: no cover - needs bpy
         item = SceneObject(
             obj.name,
             parent.name if parent else None,
-            np.array(obj.matrix_world, dtype=float),
+            _matrix(obj.matrix_world, 4),
             properties=_properties(obj),
         )
         if obj.type in _MESH_TYPES:
             evaluated = obj.evaluated_get(depsgraph)
             mesh = evaluated.to_mesh()
             if mesh is not None and len(mesh.vertices):
-                points = np.zeros(3 * len(mesh.vertices))
+                points = array("d", bytes(8 * 3 * len(mesh.vertices)))
                 mesh.vertices.foreach_get("co", points)
-                item.points = points.reshape(-1, 3)
+                item.points = [points[i : i + 3] for i in range(0, len(points), 3)]
                 item.faces = [list(p.vertices) for p in mesh.polygons]
                 material = next((s.material for s in obj.material_slots if s.material), None)
                 item.rgba = tuple(material.diffuse_color) if material else None
@@ -315,7 +397,7 @@ def export(filepath: str | Path, context=None) -> tuple[int, int]:  # pragma: no
     filepath = Path(filepath)
     generator = f"Blender {bpy.app.version_string} (sim2real blender_export.py)"
     filepath.write_text(write_x3d(objects, filepath.name, generator), encoding="utf-8")
-    with_properties = sum(1 for o in objects if any(not k.startswith("_") for k in o.properties))
+    with_properties = count_with_properties(objects)
     print(
         f"sim2real: wrote {filepath}: {len(objects)} objects, "
         f"the custom properties of {with_properties}"

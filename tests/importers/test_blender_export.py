@@ -12,6 +12,7 @@ from sim2real.importers.blender_export import (
     ExportError,
     SceneObject,
     clean_def,
+    count_with_properties,
     transform_attributes,
     write_x3d,
 )
@@ -90,7 +91,7 @@ def test_objects_land_where_blender_has_them(tmp_path: Path) -> None:
     assert 'name="L_hip"' in xml and 'name="R_hip_act"' in xml
 
 
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", range(24))
 def test_transform_fields_make_the_matrix_exactly(seed: int) -> None:
     rng = np.random.default_rng(seed)
     matrix = np.eye(4)
@@ -134,6 +135,12 @@ def test_property_types_become_metadata_types(tmp_path: Path) -> None:
     assert "_hidden" not in text
     fields = read_x3d(path)["part"].fields
     assert fields == {"s": 'say "hi"', "i": "2", "f": "0.5", "b": "false", "a": "1.0 2.5"}
+
+
+def test_only_objects_with_properties_are_counted() -> None:
+    objects = _scene()  # torso and two markers have properties; the legs none
+    objects.append(SceneObject("lamp", None, np.eye(4), properties={"_RNA_UI": {}}))
+    assert count_with_properties(objects) == 3 and len(objects) == 6
 
 
 @pytest.mark.parametrize("name", ["L1.femur", "left leg", "3rd", "a,b[c]", "plain"])
