@@ -320,9 +320,9 @@ class _Assembler:
                 scale = " ".join(f"{v:.4g}" for v in np.linalg.norm(linear, axis=0))
                 raise self.error(
                     f"object {name!r}: its scale ({scale}) is not applied, and part {part!r} "
-                    f"inside it is turned against it, so its transform shears {part!r}'s "
-                    f"{kind}; in Blender select {name!r} and apply its scale (Ctrl-A > Scale), "
-                    "then export again"
+                    f"inside it is turned against it, which shears the {kind} of {part!r}; in "
+                    f"Blender select {name!r} and apply its scale (Ctrl-A > Scale), then export "
+                    "again"
                 ) from exc
             name = obj.enclosing
 

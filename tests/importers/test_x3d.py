@@ -178,7 +178,7 @@ def test_shear_names_the_part_whose_scale_was_not_applied(write_x3d) -> None:
         x3d_to_mjcf(write_x3d(scene), "robot")
     message = str(info.value)
     assert message.split(".x3d: ")[1].startswith("object 'body': its scale (2 1 1) is not")
-    assert "shears 'leg''s box" in message and "select 'body'" in message
+    assert "shears the box of 'leg'" in message and "select 'body'" in message
 
 
 @pytest.mark.parametrize(
