@@ -31,6 +31,7 @@ FLOORS: dict[str, int] = {
     "importers": 7,
     "sysid": 7,
     "anneal": 8,
+    "envs": 8,
     "connect": 8,
     "viz": 9,
     "bench": 10,

@@ -15,6 +15,10 @@ servo model and supply voltage turn the mean effort into the Present Temperature
 servo would settle at (``steady_temperature_c``, servos/response.py's thermal model): a
 gait above the rig's ``[health] max_temperature_c`` there cannot walk for long.
 
+An ONNX policy (``sim2real export``'s, or one trained elsewhere and given sim2real's
+metadata by ``sim2real wrap-onnx``) runs through onnxruntime each control step, on the
+observations its metadata names (sim/observations.py).
+
 ``passive=True`` replaces the policy's controller by one that holds every joint at
 its home angle: the baseline that shows what the controller itself achieves.
 """
@@ -29,8 +33,10 @@ from typing import Any
 import numpy as np
 
 from sim2real.characters import character_dir
+from sim2real.controllers.base import Controller
 from sim2real.controllers.hold import HoldController
 from sim2real.errors import ConfigError
+from sim2real.policy.onnx_policy import OnnxPolicy
 from sim2real.policy.policy_file import PolicyFile, load_policy
 from sim2real.rig import default_rig_path, load_rig
 from sim2real.servos.response import steady_temperature_c
@@ -41,6 +47,7 @@ from sim2real.sim.character import (
     make_runner,
     policy_params,
 )
+from sim2real.sim.onnx_run import OnnxController, onnx_character
 from sim2real.sim.servo import deviate_model, load_servo_params
 from sim2real.sim.start import StartOffsets
 from sim2real.sim.terrain import check_terrain
@@ -121,10 +128,27 @@ def start_offsets(character: Character, trials: int, seed: int) -> StartOffsets:
     return StartOffsets(yaw, roll, speed)
 
 
-def _load(name: str | Path, policy: PolicyFile | None, terrain: str, seed: int) -> Character:
+def trial_noise(character: Character, seed: int, i: int) -> np.ndarray:
+    """Trial i's joint noise [rad] (J,): uniform in ±``[evaluate] init_noise_rad``."""
+    n_joints = len(character.scene.joint_names)
+    rng = np.random.default_rng([seed, i])
+    return rng.uniform(-1, 1, n_joints) * character.config.init_noise_rad
+
+
+def trial_start(character: Character, seed: int, i: int) -> tuple[np.ndarray, StartOffsets]:
+    """Trial i of seed ``seed``: its joint noise (J,) [rad] and its start (one episode),
+    exactly as ``evaluate_policy`` runs it (sim2real.envs' ``options={"trial": ...}``)."""
+    return trial_noise(character, seed, i), start_offsets(character, i + 1, seed).take([i])
+
+
+def _load(
+    name: str | Path, policy: PolicyFile | OnnxPolicy | None, terrain: str, seed: int
+) -> Character:
     """The character ``policy`` runs on (with its own controller settings), or ``name``'s."""
     if policy is None:
         return load_character(name, terrain, seed)
+    if isinstance(policy, OnnxPolicy):
+        return onnx_character(policy, terrain, seed)
     return load_policy_character(policy, terrain, seed)
 
 
@@ -147,15 +171,21 @@ def evaluate_policy(
     """Run ``trials`` episodes of the policy file ``source`` (see the module docstring).
 
     Args:
-        source: a policy.json; with ``passive``, a character name or folder also works.
+        source: a policy.json, or an ONNX policy (``sim2real export``'s or ``wrap-onnx``'s:
+            sim/onnx_run.py); with ``passive``, a character name or folder also works.
         servo_params: a servo-parameter file (sim/servo.py): the servos of every trial
             differ from the model as it says (e.g. the rig's values from ``sysid``).
     """
     check_terrain(terrain)
     deviation = None if servo_params is None else load_servo_params(servo_params)
-    if passive and not str(source).endswith(".json"):
-        name: str | Path = character_dir(source)
-        policy: PolicyFile | None = None
+    if str(source).endswith(".onnx"):
+        policy: PolicyFile | OnnxPolicy | None = OnnxPolicy(Path(source))
+        name: str | Path = policy.character
+        flat = onnx_character(policy, "flat", 0)
+        params = np.zeros(0)
+    elif passive and not str(source).endswith(".json"):
+        name = character_dir(source)
+        policy = None
         params = np.zeros(0)
         flat = load_character(name, "flat", 0)
     else:
@@ -165,17 +195,12 @@ def evaluate_policy(
                 f"models/{source}/policy.json), or add --passive to run {source}'s passive "
                 "baseline"
             )
-        policy = load_policy(Path(source))
-        name = policy.character
-        flat = load_policy_character(policy, "flat", 0)
-        params = np.zeros(0) if passive else policy_params(flat, policy, source)
+        json_policy = load_policy(Path(source))
+        policy, name = json_policy, json_policy.character
+        flat = load_policy_character(json_policy, "flat", 0)
+        params = np.zeros(0) if passive else policy_params(flat, json_policy, source)
     seconds = seconds or flat.config.episode_seconds
-    noise_size = flat.config.init_noise_rad
-    n_joints = len(flat.scene.joint_names)
-    noise = (
-        np.stack([np.random.default_rng([seed, i]).uniform(-1, 1, n_joints) for i in range(trials)])
-        * noise_size
-    )
+    noise = np.stack([trial_noise(flat, seed, i) for i in range(trials)])
     starts = start_offsets(flat, trials, seed)
     seeds = [seed + i for i in range(trials)]
     if terrain == "flat":
@@ -190,7 +215,9 @@ def evaluate_policy(
     for character, rows in groups:
         if deviation is not None:
             deviate_model(character.scene.model, deviation)
-        controller = _passive_controller(character) if passive else None
+        controller: Controller | None = _passive_controller(character) if passive else None
+        if isinstance(policy, OnnxPolicy) and not passive:
+            controller = OnnxController(policy)
         runner = make_runner(character, len(rows), threads, controller=controller)
         start = starts.take(rows)
         batch = runner.run(np.repeat(params[None], len(rows), axis=0), seconds, noise[rows], start)

@@ -1,0 +1,84 @@
+"""ONNX policies in simulation: ``sim2real evaluate POLICY.onnx``.
+
+An ONNX policy (``sim2real export``'s, or one trained elsewhere and wrapped by
+``sim2real wrap-onnx``) names its character, joints, control period and observations in
+its metadata (policy/onnx_policy.py). ``onnx_character`` loads that character and
+checks the policy fits it (the model file's SHA-256, the joints, the control period);
+its task then observes the policy's names (sim/observations.py), and ``OnnxController``
+runs the graph through onnxruntime for every simulation at every control step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from sim2real.errors import PolicyMismatchError
+from sim2real.optim import ParameterSpace
+from sim2real.policy.onnx_policy import OnnxPolicy
+from sim2real.sim.character import Character, load_character
+from sim2real.sim.observations import ObservingTask
+
+
+def onnx_character(policy: OnnxPolicy, terrain: str = "flat", seed: int = 0) -> Character:
+    """The character ``policy`` runs on, observing what the policy reads.
+
+    Raises:
+        PolicyMismatchError: another model version, other joints or another control
+            period than the character's.
+    """
+    character = load_character(policy.character, terrain, seed)
+    where = f"{policy.path}:"
+    if policy.metadata.get("model_sha256") != character.model_sha256:
+        raise PolicyMismatchError(
+            f"{where} the policy was made for another version of "
+            f"{character.config.model_file} (model_sha256 "
+            f"{policy.metadata.get('model_sha256', '')[:12]}..., this model is "
+            f"{character.model_sha256[:12]}...)"
+        )
+    if policy.joint_names != character.scene.joint_names:
+        raise PolicyMismatchError(
+            f"{where} its joints {', '.join(policy.joint_names)} differ from "
+            f"{character.name}'s: {', '.join(character.scene.joint_names)}"
+        )
+    if abs(policy.control_dt - character.config.control_dt) > 1e-12:
+        raise PolicyMismatchError(
+            f"{where} control_dt {policy.control_dt} s; the task uses "
+            f"{character.config.control_dt} s"
+        )
+    return replace(character, task=ObservingTask(character, policy.observation_names))
+
+
+class OnnxController:
+    """A Controller (controllers/base.py) that runs an ONNX policy, one simulation at a
+    time; it has no parameters (``params`` is (B, 0))."""
+
+    type_name = "onnx"
+    open_loop = False
+
+    def __init__(self, policy: OnnxPolicy) -> None:
+        self.policy = policy
+        self.joint_names = policy.joint_names
+        self.observation_names = policy.observation_names
+        self.space = ParameterSpace((), (), np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool))
+
+    def targets(self, params: np.ndarray, obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(B, J) targets [rad]: the graph's output for each row of ``obs`` (B, n_obs) and
+        each time ``t`` (B,) [s]."""
+        obs = np.atleast_2d(obs)
+        return np.stack([self.policy.targets(float(t[i]), obs[i]) for i in range(len(t))]).reshape(
+            len(t), len(self.joint_names)
+        )
+
+    def initial_params(self, rng: np.random.Generator) -> np.ndarray:
+        return np.zeros(0)
+
+    def hyperparameters(self) -> dict:
+        return {}
+
+    def params_to_json(self, params: np.ndarray) -> dict:
+        return {}
+
+    def params_from_json(self, data: dict) -> np.ndarray:
+        return np.zeros(0)
