@@ -27,6 +27,7 @@ from sim2real.cli import (
     importers,
     play,
     sysid,
+    wrap_onnx,
 )
 from sim2real.cli.options import SubParsers, no_empty_out_left
 from sim2real.errors import ConfigError, PolicyMismatchError, Sim2RealError
@@ -43,6 +44,7 @@ REGISTRARS: tuple[Callable[[SubParsers], None], ...] = (
     anneal.register_plot,
     evaluate.register_characters,
     deploy.register,
+    wrap_onnx.register,
     hw.register,
     importers.register,
     sysid.register,

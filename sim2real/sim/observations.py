@@ -56,13 +56,20 @@ class NamedObservations:
         joints = list(scene.joint_names)
         dof_adr = model.jnt_dofadr[model.actuator_trnid[:, 0]]
         features = [n for n in self.names if not n.startswith((QPOS, QVEL))]
-        bad = [
-            n for n in self.names if n.startswith((QPOS, QVEL)) and n.split(":", 1)[1] not in joints
-        ]
+        offered = getattr(character.task, "features", None)  # the riders' named features
+        valid = tuple(offered()) if callable(offered) else ()
+
+        def known(name: str) -> bool:
+            if name.startswith((QPOS, QVEL)):
+                return name.split(":", 1)[1] in joints
+            return name in valid
+
+        bad = [n for n in self.names if not known(n)]
         if bad:
+            what = f"task features {', '.join(valid)}; " if valid else "no task features; "
             raise ConfigError(
-                f"unknown observation(s) {', '.join(bad)} for {character.name}; its joints: "
-                f"{', '.join(joints)} (as qpos:<joint> and qvel:<joint>)"
+                f"unknown observation(s) {', '.join(bad)} for {character.name}: it offers "
+                f"{what}qpos:<joint> and qvel:<joint> of its joints {', '.join(joints)}"
             )
         # the task's features, built by a task of the same [fitness] observing just them
         self._features = make_task(
