@@ -175,10 +175,10 @@ class BatchEpisodes:
             diverged[np.asarray(exc.ids, dtype=int)] = True
         counts = self.batch.warning[:, _DIVERGENCE_WARNINGS, 0]
         diverged |= np.any(counts > 0, axis=1) | ~np.all(np.isfinite(self._qpos), axis=1)
-        self.k += 1
+        # an ended episode steps on (its last row overwritten) until it is reset
+        self.k = np.minimum(self.k + 1, self.length)
         root = self.scene.root_qpos_adr
-        row = np.minimum(self.k, self.length)  # an ended episode steps on until it is reset
-        self.trajectory[np.arange(self.n), row] = self._qpos[:, root : root + 7]
+        self.trajectory[np.arange(self.n), self.k] = self._qpos[:, root : root + 7]
         state = SimState(self._qpos, self._qvel, self._xpos)
         fallen = self.task.fallen(state) & ~diverged
         observation = self.observations.observe(state)
@@ -190,16 +190,17 @@ class BatchEpisodes:
         return StepResult(observation, reward, terminated, truncated, score, diverged)
 
     def _running_score(self, diverged: np.ndarray, fallen: np.ndarray) -> np.ndarray:
-        """The task's fitness of each episode's trajectory so far (grouped by length)."""
-        score = np.empty(self.n)
-        for k in np.unique(self.k):
-            rows = np.flatnonzero(self.k == k)
-            path = self.trajectory[rows, : k + 1]
-            effort = self.load2[rows] / k if self.measure_effort else None
-            trajectory = RootTrajectory(pos=path[..., :3], quat=path[..., 3:7])
-            score[rows] = self.task.score(trajectory, diverged[rows], fallen[rows], effort).fitness
-        score[diverged] = DIVERGED_FITNESS
-        return score
+        """The task's fitness of each episode's trajectory so far, in one ``Task.score``
+        call: an episode shorter than the longest repeats its last state to fill the
+        batch, as ``EpisodeRunner`` holds a fallen episode's root where it fell (a task's
+        score does not change when its trajectory's last state repeats)."""
+        longest = int(self.k.max())
+        upto = np.minimum(np.arange(longest + 1)[None, :], self.k[:, None])
+        path = self.trajectory[np.arange(self.n)[:, None], upto]
+        effort = self.load2 / np.maximum(self.k, 1)[:, None] if self.measure_effort else None
+        trajectory = RootTrajectory(pos=path[..., :3], quat=path[..., 3:7])
+        score = self.task.score(trajectory, diverged, fallen, effort).fitness
+        return np.where(diverged, DIVERGED_FITNESS, score)
 
     def get_data(self, sim: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
         """Simulation ``sim``'s model and its data, kinematics computed (to render it)."""

@@ -110,3 +110,21 @@ def test_rgb_array_frames() -> None:
         env.close()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.std() > 0  # not a blank image
+
+
+def test_a_fallen_episodes_return_is_evaluates_fitness() -> None:
+    """The passive cyclist (every joint held at home) falls: the return stops where
+    evaluate's episode stopped."""
+    evaluation = evaluate_policy("cyclist", trials=2, seed=1000, seconds=8.0, passive=True)
+    env = envs.make("cyclist", seconds=8.0)
+    scene = env.character.scene
+    hold = (scene.home_qpos[scene.joint_qpos_adr] - env.episodes.center) / env.episodes.half_range
+    for trial in range(2):
+        env.reset(options={"trial": (1000, trial)})
+        total, steps, terminated, truncated = 0.0, 0, False, False
+        while not (terminated or truncated):
+            _, reward, terminated, truncated, _ = env.step(hold)
+            total, steps = total + reward, steps + 1
+        assert evaluation.fell[trial] and terminated
+        assert total == pytest.approx(evaluation.fitness[trial], abs=1e-9)
+        assert steps * env.control_dt == pytest.approx(evaluation.time[trial])
