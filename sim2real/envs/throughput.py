@@ -6,8 +6,9 @@ prints, per character, on the same ``nsim`` and threads (best of bench.py's REPE
 - ``env_steps_per_s``: ``Sim2RealVectorEnv.step`` driven by the same policy (its targets
   normalized to actions; the FDC's computed up front, as ``EpisodeRunner`` does), physics
   steps per second (an episode that ended goes on after its autoreset);
-- ``eval_steps_per_s``: ``EpisodeRunner``'s, as ``sim2real bench`` measures it (shipped
-  policy in the loop: open loop for the FDC);
+- ``eval_steps_per_s``: ``EpisodeRunner``'s, measured as ``sim2real bench`` measures its
+  eval figure (bench.py ``eval_steps_per_s``: the shipped policy in the loop, open loop for
+  the FDC; bench is floor 10, so its few lines are repeated here rather than imported);
 - ``ratio``: env over eval.
 """
 
@@ -17,19 +18,50 @@ import argparse
 import json
 import os
 import time
+from collections.abc import Callable
 
 import numpy as np
 
-from sim2real.bench import REPEATS, bench_params, eval_steps_per_s
+from sim2real.characters import character_dir
 from sim2real.envs.vector import Sim2RealVectorEnv
-from sim2real.sim.character import Character, load_character
+from sim2real.policy.policy_file import load_policy
+from sim2real.sim.character import Character, load_character, make_runner, policy_params
+
+#: each figure is the best of this many timed runs (bench.py takes 5), the env's and the
+#: runner's taken in turns: the shared machines pause processes for tens of milliseconds
+#: now and then, which only ever slows a run down, and turns spread that over both
+REPEATS = 7
 
 
-def env_steps_per_s(
+def shipped_params(character: Character) -> np.ndarray:
+    """The shipped policy's parameters (every bundled character ships one)."""
+    path = character_dir(character.config.folder) / "policy.json"
+    return policy_params(character, load_policy(path), path)
+
+
+def eval_episode(
     character: Character, params: np.ndarray, nsim: int, threads: int, seconds: float
-) -> float:
-    """Physics steps per second of the vector env over one episode of ``seconds`` [s],
-    driven by the same policy as the eval figure (its targets normalized to actions)."""
+) -> Callable[[], float]:
+    """One timed ``EpisodeRunner`` batch, as bench.py's ``eval_steps_per_s`` times it:
+    returns its physics steps per second (the steps actually simulated)."""
+    runner = make_runner(character, nsim, threads)
+    batch_params = np.repeat(params[None], nsim, axis=0)
+    runner.run(batch_params, min(seconds, 0.2))  # warm-up: first-touch allocations
+
+    def run() -> float:
+        started = time.perf_counter()
+        episodes = runner.run(batch_params, seconds)
+        wall = time.perf_counter() - started
+        return float(episodes.steps.sum()) * character.config.n_substeps / wall
+
+    return run
+
+
+def env_episode(
+    character: Character, params: np.ndarray, nsim: int, threads: int, seconds: float
+) -> Callable[[], float]:
+    """One timed episode of the vector env, driven by the same policy as the eval figure
+    (its targets normalized to actions): returns its physics steps per second."""
     vec = Sim2RealVectorEnv(nsim, character.config.folder, seconds=seconds, threads=threads)
     controller, episodes = character.controller, vec.episodes
     batch = np.repeat(params[None], nsim, axis=0)
@@ -40,8 +72,9 @@ def env_steps_per_s(
         targets = controller.trajectory(params[None], np.arange(steps) * dt)[0]
         planned = (targets - episodes.center) / episodes.half_range
 
-    def episode() -> None:
+    def run() -> float:
         obs, _ = vec.reset(seed=0)
+        started = time.perf_counter()
         for k in range(steps):
             if planned is not None:
                 action = np.broadcast_to(planned[k], (nsim, len(planned[k])))
@@ -50,14 +83,27 @@ def env_steps_per_s(
                 targets = controller.targets(batch, obs[:, :n_task], t)
                 action = (targets - episodes.center) / episodes.half_range
             obs = vec.step(action)[0]
+        return nsim * steps * episodes.n_substeps / (time.perf_counter() - started)
 
-    episode()  # warm-up: first-touch allocations
-    best = 0.0
+    run()  # warm-up
+    return run
+
+
+def compare(name: str, nsim: int, threads: int, seconds: float) -> dict[str, float | str]:
+    """Both figures of one character, best of REPEATS each, taken in turns."""
+    character = load_character(name)
+    params = shipped_params(character)
+    env = env_episode(character, params, nsim, threads, seconds)
+    evaluation = eval_episode(character, params, nsim, threads, seconds)
+    best_env = best_eval = 0.0
     for _ in range(REPEATS):
-        started = time.perf_counter()
-        episode()
-        best = max(best, nsim * steps * episodes.n_substeps / (time.perf_counter() - started))
-    return best
+        best_env, best_eval = max(best_env, env()), max(best_eval, evaluation())
+    return {
+        "env_steps_per_s": best_env,
+        "eval_steps_per_s": best_eval,
+        "ratio": best_env / best_eval,
+        "controller": character.controller.type_name,
+    }
 
 
 def main() -> None:
@@ -68,18 +114,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=4.0)
     args = parser.parse_args()
 
-    report = {}
-    for name in args.models:
-        character = load_character(name)
-        params, _ = bench_params(character)
-        evaluation = eval_steps_per_s(character, params, args.nsim, args.threads, args.seconds)
-        env = env_steps_per_s(character, params, args.nsim, args.threads, args.seconds)
-        report[name] = {
-            "env_steps_per_s": env,
-            "eval_steps_per_s": evaluation,
-            "ratio": env / evaluation,
-            "controller": character.controller.type_name,
-        }
+    report = {name: compare(name, args.nsim, args.threads, args.seconds) for name in args.models}
     print(json.dumps({"nsim": args.nsim, "threads": args.threads, "models": report}))
 
 
