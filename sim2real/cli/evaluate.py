@@ -24,7 +24,7 @@ def register(sub: SubParsers) -> None:
     """Add ``evaluate`` to the CLI's subcommands."""
     evaluate = sub.add_parser(
         "evaluate",
-        help="run a policy file and report the distance travelled and falls",
+        help="run a policy (JSON or ONNX) and report the distance travelled and falls",
         description="Run a policy for --trials held-out episodes and report distances [m], "
         "falls and the time each trial lasted. Each trial starts from the home keyframe "
         "with small joint noise and, where the character's task.toml says so ([evaluate] "
@@ -36,7 +36,8 @@ def register(sub: SubParsers) -> None:
     )
     evaluate.add_argument(
         "policy",
-        help="a policy.json (with --passive, a character name such as cyclist also works)",
+        help="a policy.json, or an ONNX policy (`sim2real export`'s or `sim2real "
+        "wrap-onnx`'s); with --passive, a character name such as cyclist also works",
     )
     evaluate.add_argument(
         "--passive",
