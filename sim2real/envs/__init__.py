@@ -15,10 +15,24 @@ envs/env.py (one), envs/vector.py (many in one mujoco.batch), envs/episodes.py (
 actions, rewards and resets are made).
 """
 
-from sim2real.envs.env import Sim2RealEnv
-from sim2real.envs.registry import BUNDLED, make, make_vec, register_all
-from sim2real.envs.vector import Sim2RealVectorEnv
+import importlib.util
 
-register_all()
+#: whether Gymnasium is installed (``wrap-onnx``, envs/wrap.py, does without it)
+HAVE_GYMNASIUM = importlib.util.find_spec("gymnasium") is not None
 
-__all__ = ["BUNDLED", "Sim2RealEnv", "Sim2RealVectorEnv", "make", "make_vec", "register_all"]
+if HAVE_GYMNASIUM:
+    from sim2real.envs.env import Sim2RealEnv
+    from sim2real.envs.registry import BUNDLED, make, make_vec, register_all
+    from sim2real.envs.vector import Sim2RealVectorEnv
+
+    register_all()
+
+    __all__ = ["BUNDLED", "Sim2RealEnv", "Sim2RealVectorEnv", "make", "make_vec", "register_all"]
+else:
+
+    def __getattr__(name: str):
+        from sim2real.errors import ConfigError
+
+        raise ConfigError(
+            f"sim2real.envs.{name} needs Gymnasium; install it with `pip install 'sim2real[envs]'`"
+        )

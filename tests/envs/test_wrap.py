@@ -124,3 +124,29 @@ def test_wrapped_policy_dry_runs_on_the_virtual_chain_with_physics(mlp_onnx, tmp
     summary = json.loads(result.stdout)
     assert summary["ok"] and summary["torque_off_verified"] and not summary["faults"]
     assert summary["cycles"] + summary["skipped_cycles"] == 250  # 5 s at 50 Hz
+
+
+WITHOUT_GYMNASIUM = """
+import importlib.machinery, sys
+found = importlib.machinery.PathFinder.find_spec
+def hidden(name, path=None, target=None):
+    return None if name.split(".")[0] == "gymnasium" else found(name, path, target)
+importlib.machinery.PathFinder.find_spec = staticmethod(hidden)
+from sim2real.cli import main
+assert main(["wrap-onnx", sys.argv[1], "--character", "spider", "-o", sys.argv[2]]) == 0
+assert "gymnasium" not in sys.modules
+print("wrapped")
+"""
+
+
+def test_wrap_onnx_needs_no_gymnasium(mlp_onnx, tmp_path) -> None:
+    """Gymnasium is the envs extra: wrapping a policy trained elsewhere does without it."""
+    src, out = mlp_onnx(SPIDER_OBS, 16), tmp_path / "policy.onnx"
+    result = subprocess.run(
+        [sys.executable, "-c", WITHOUT_GYMNASIUM, str(src), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().endswith("wrapped") and out.is_file()
