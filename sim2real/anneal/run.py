@@ -44,7 +44,7 @@ from sim2real.anneal.settings import (
     servo_fit,
 )
 from sim2real.errors import ConfigError
-from sim2real.optim import AnnealResult
+from sim2real.optim import CMAES, Annealer, AnnealResult, ChainSet, Schedule
 from sim2real.policy.policy_file import save_policy
 from sim2real.sim.character import load_character, make_policy
 from sim2real.sim.scene import file_sha256
@@ -132,11 +132,13 @@ def run_anneal(
         )
     annealer = make_annealer(character, settings, schedule)
     n_candidates = settings.chains if settings.chains > 1 else max(1, int(settings.candidates))
+    if isinstance(annealer, CMAES):
+        n_candidates = annealer.popsize
     engine = make_engine(settings.engine, character, settings, n_candidates, seconds)
     provenance = {
         "command": settings.command,
         "seed": settings.seed,
-        "schedule": asdict(schedule),
+        **optimizer_provenance(annealer, schedule),
         "iterations": annealer.max_iterations,
         "episode_seconds": seconds,
         "terrain": settings.terrain,
@@ -210,6 +212,7 @@ def run_anneal(
             started_observers.append(observer)
             observer.on_start(run)
         bar = _progress_bar(character.name, annealer.max_iterations, progress)
+        step_name = "sigma" if isinstance(annealer, CMAES) else "T"
         bar.update(annealer.iteration)
         with bar, RunLog(out, csv_rows) as log:
             last_saved, last_saved_at = annealer.iteration, clock()
@@ -226,7 +229,7 @@ def run_anneal(
                 done = rows[-1].iteration
                 bar.update(done - bar.n)
                 bar.set_postfix(
-                    T=f"{rows[-1].temperature:.4f}",
+                    **{step_name: f"{rows[-1].temperature:.4f}"},
                     fitness=f"{annealer.f:.3f}",
                     best=f"{annealer.fbest:.3f}",
                     diverged=diverged,
@@ -264,6 +267,14 @@ def run_anneal(
         animated=sum(observer.animated for observer in observers),
         stopped_by=None if stop is None else stop.signal_name,
     )
+
+
+def optimizer_provenance(optimizer: Annealer | ChainSet | CMAES, schedule: Schedule) -> dict:
+    """What the policy file records about the optimizer: the annealer's schedule, or
+    CMA-ES's settings (``optimizer`` "cma", ``cma``: optim/cmaes.py ``settings``)."""
+    if isinstance(optimizer, CMAES):
+        return {"optimizer": "cma", "cma": optimizer.settings()}
+    return {"optimizer": "anneal", "schedule": asdict(schedule)}
 
 
 def _progress_bar(name: str, total: int, enabled: bool) -> tqdm:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from sim2real.errors import ConfigError
-from sim2real.optim import Annealer, ChainSet, Schedule
+from sim2real.optim import CMAES, Annealer, ChainSet, Schedule
 from sim2real.sim.character import Character
 from sim2real.sim.servo import ServoDeviation, ServoUncertainty
 
@@ -50,6 +50,9 @@ class AnnealSettings:
         effort_penalty: replaces the task's ``[fitness] effort_penalty`` (fitness lost per
             unit of each servo's mean squared load above ``effort_free``); None: the task's.
         effort_free: replaces ``[fitness] effort_free`` (the effort that costs nothing).
+        optimizer: "anneal" (the paper's, the default) or "cma" (CMA-ES, optim/cmaes.py:
+            ``iterations`` then counts generations of ``popsize`` candidates; by default
+            as many generations as the schedule's iterations make candidates).
     """
 
     character: str
@@ -86,6 +89,11 @@ class AnnealSettings:
     init_policy: str | None = None
     effort_penalty: float | None = None
     effort_free: float | None = None
+    optimizer: str = "anneal"
+    popsize: int = 16
+
+
+OPTIMIZERS = ("anneal", "cma")
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:
@@ -127,8 +135,9 @@ def make_schedule(character: Character, settings: AnnealSettings) -> Schedule:
 
 def make_annealer(
     character: Character, settings: AnnealSettings, schedule: Schedule
-) -> Annealer | ChainSet:
-    """One chain (the paper's) or ``settings.chains`` in lockstep, from the run's seed.
+) -> Annealer | ChainSet | CMAES:
+    """One chain (the paper's) or ``settings.chains`` in lockstep, from the run's seed;
+    or, with ``optimizer`` "cma", CMA-ES from the single chain's start.
 
     The single chain starts from ``default_rng([seed, 0])``, chain k of several from
     ``default_rng([seed, 0, k])``.
@@ -138,6 +147,20 @@ def make_annealer(
     init = None
     if settings.init_policy is not None:
         init = initial_policy_params(character, settings.init_policy)
+    if settings.optimizer not in OPTIMIZERS:
+        raise ConfigError(
+            f"--optimizer {settings.optimizer!r}: valid optimizers are {', '.join(OPTIMIZERS)}"
+        )
+    if settings.optimizer == "cma":
+        if settings.chains > 1:
+            raise ConfigError("--optimizer cma: --chains is the annealer's; drop it")
+        x0 = controller.initial_params(np.random.default_rng([seed, 0])) if init is None else init
+        popsize = int(settings.popsize)
+        generations = settings.iterations or -(-schedule.n_iterations // popsize)
+        try:
+            return CMAES(space, x0, seed, generations, popsize)
+        except ValueError as exc:
+            raise ConfigError(f"--optimizer cma: {exc}") from exc
     if settings.chains <= 1:
         x0 = controller.initial_params(np.random.default_rng([seed, 0])) if init is None else init
         return Annealer(space, step_k, schedule, seed, x0, settings.iterations)

@@ -158,6 +158,25 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         type=positive_float,
         help="s in the acceptance probability exp(delta / (T s)) (0.05 m)",
     )
+    opt = parser.add_argument_group("optimizer")
+    opt.add_argument(
+        "--optimizer",
+        choices=("anneal", "cma"),
+        default="anneal",
+        help="anneal: the paper's simulated annealing (default); cma: CMA-ES, the usual "
+        "baseline (pip install 'sim2real[cma]'), from the same start, sigma0 a quarter of "
+        "each bound's width, phases wrapped. With cma, --iterations counts generations of "
+        "--popsize candidates (default: as many candidates as the schedule has iterations, "
+        "ceil(34,536 / 16) = 2,159 generations for the spider), plus one for the start; "
+        "pycma's own stopping rules may end it sooner. The schedule flags and --chains are "
+        "the annealer's and are refused with cma",
+    )
+    opt.add_argument(
+        "--popsize",
+        type=int_at_least(2),
+        default=16,
+        help="with --optimizer cma: candidates per generation, simulated together (16)",
+    )
     par = parser.add_argument_group("parallel annealing (the paper's future work)")
     par.add_argument(
         "--chains",
@@ -316,6 +335,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         )
     character_dir(args.character)
     check_terrain(args.terrain)
+    _check_optimizer_flags(args)
     _check_fine_tune_inputs(args)  # bad files fail before --out exists
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
     prepare_out_dir(out, args.force)
@@ -353,11 +373,36 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         init_policy=None if args.init is None else str(args.init),
         effort_penalty=args.effort_penalty,
         effort_free=args.effort_free,
+        optimizer=args.optimizer,
+        popsize=args.popsize,
         command=shlex.join(["sim2real", *argv]),
     )
     return print_run(
         run_anneal(settings, not args.quiet, observers=build_observers(settings), stop=stop), stop
     )
+
+
+def _check_optimizer_flags(args: argparse.Namespace) -> None:
+    """--optimizer cma takes none of the annealer's flags; pycma must be installed."""
+    if args.optimizer != "cma":
+        return
+    annealer_only = {
+        "--chains": args.chains != 1,
+        "--t-initial": args.t_initial is not None,
+        "--t-final": args.t_final is not None,
+        "--rate": args.rate is not None,
+        "--moves": args.moves is not None,
+        "--fitness-scale": args.fitness_scale is not None,
+    }
+    given = [flag for flag, set_ in annealer_only.items() if set_]
+    if given:
+        raise ConfigError(
+            f"--optimizer cma: {', '.join(given)} belong to the annealer; drop them "
+            "(--iterations and --popsize set CMA-ES's budget)"
+        )
+    from sim2real.optim.cmaes import import_cma
+
+    import_cma()
 
 
 def _check_fine_tune_inputs(args: argparse.Namespace) -> None:
