@@ -34,6 +34,7 @@ FLOORS: dict[str, int] = {
     "connect": 8,
     "viz": 9,
     "bench": 10,
+    "bench_optimizers": 10,
     "demo": 10,
     "cli": 11,
     "__main__": 12,

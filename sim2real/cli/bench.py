@@ -1,12 +1,22 @@
-"""``sim2real bench``: simulation, annealing and bus speed on this machine, beside raw MuJoCo."""
+"""``sim2real bench``: simulation, annealing and bus speed on this machine, beside raw MuJoCo;
+``sim2real bench optimizers``: the optimizers side by side at one budget of episodes."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from pathlib import Path
 
-from sim2real.cli.options import SubParsers, add_json, positive_float, positive_int
+from sim2real.cli.options import (
+    SubParsers,
+    add_json,
+    add_threads,
+    int_at_least,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
 
 
 def register(sub: SubParsers) -> None:
@@ -36,6 +46,124 @@ def register(sub: SubParsers) -> None:
     bench.add_argument("--no-bus", action="store_true", help="skip the bus measurement")
 
     bench.set_defaults(run=run_bench_command)
+    register_optimizers(bench.add_subparsers(dest="bench_command", metavar="{optimizers}"))
+
+
+def register_optimizers(sub: SubParsers) -> None:
+    """Add ``bench optimizers``."""
+    from sim2real.bench_optimizers import OPTIMIZERS
+
+    opt = sub.add_parser(
+        "optimizers",
+        help="the optimizers side by side at one budget of episodes",
+        description="Run each optimizer on a character at the same budget of episodes, on the "
+        "same engine (local threads), episode length, training starts and threads, and report "
+        "each seed's best training fitness, their mean, the episodes actually simulated (the "
+        "start's and thrown-away look-ahead candidates included) and the wall seconds. "
+        "anneal: one chain, no look-ahead, its rate chosen so the schedule ends at the budget; "
+        "anneal-lookahead: the same with up to 4 candidates at once (the budget ends before "
+        "its schedule does); chains8: 8 independent chains, schedule ending at the budget; "
+        "cma: CMA-ES (pip install 'sim2real[cma]'), popsize 16, sigma0 a quarter of each "
+        "bound, whole generations. Ctrl-C stops after the batch in flight and reports the "
+        "runs so far.",
+    )
+    opt.add_argument("--character", default="spider", help="the character (default spider)")
+    opt.add_argument(
+        "--episodes",
+        type=int_at_least(2),
+        default=4000,
+        help="episodes per run (4000); a candidate rides [anneal] episodes_per_candidate",
+    )
+    opt.add_argument(
+        "--episode-seconds", type=positive_float, default=2.0, help="episode length [s] (2)"
+    )
+    opt.add_argument(
+        "--seeds", type=non_negative_int, nargs="+", default=[1, 2, 3], help="seeds (1 2 3)"
+    )
+    opt.add_argument(
+        "--optimizers",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help=f"which to run: {', '.join(OPTIMIZERS)} (default: all)",
+    )
+    add_threads(opt)
+    add_json(opt, 'print {"results": {NAME: {"best", "mean", "episodes", "seconds"}}}')
+    opt.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write DIR/optimizers.png (best fitness against episodes, seeds shaded) and "
+        "DIR/optimizers.json (the report and every run's trace)",
+    )
+    opt.set_defaults(run=run_optimizers_command)
+
+
+def run_optimizers_command(args: argparse.Namespace) -> int:
+    """Run ``bench optimizers``; exit status (128 + the signal's number when stopped)."""
+    from sim2real.bench_optimizers import OPTIMIZERS, bench_optimizers, plot_optimizers
+    from sim2real.characters import character_dir
+    from sim2real.deploy.stop import StopRequest
+    from sim2real.errors import ConfigError
+
+    character_dir(args.character)
+    unknown = [name for name in args.optimizers or [] if name not in OPTIMIZERS]
+    if unknown:
+        raise ConfigError(f"--optimizers {', '.join(unknown)}: valid: {', '.join(OPTIMIZERS)}")
+    if "cma" in (args.optimizers or OPTIMIZERS):
+        from sim2real.optim.cmaes import import_cma
+
+        import_cma()
+    stop = StopRequest()
+    restore = stop.install()  # a signal ends the batch in flight, then the report
+    try:
+        report, traces = bench_optimizers(
+            args.character,
+            args.episodes,
+            args.episode_seconds,
+            tuple(args.seeds),
+            args.threads,
+            args.optimizers,
+            progress=lambda line: print(f"bench optimizers: {line}", file=sys.stderr, flush=True),
+            should_stop=lambda: stop.requested,
+        )
+    finally:
+        restore()
+    if args.out is not None and traces:
+        _write_out(args, report, traces, plot_optimizers)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        _print_table(report)
+    if stop.requested:
+        print(f"bench optimizers: stopped by {stop.signal_name}", file=sys.stderr)
+        return stop.exit_status or 130
+    return 0
+
+
+def _write_out(args: argparse.Namespace, report: dict, traces: dict, plot: object) -> None:
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    runs = {
+        name: [{"episodes": r.episodes, "best": r.best, "seconds": r.seconds} for r in rs]
+        for name, rs in traces.items()
+    }
+    (out / "optimizers.json").write_text(json.dumps({**report, "traces": runs}) + "\n")
+    title = f"{args.character}, {args.episode_seconds:g} s episodes, seeds " + " ".join(
+        str(s) for s in args.seeds
+    )
+    plot(traces, out / "optimizers.png", title)  # type: ignore[operator]
+    print(f"bench optimizers: wrote {out / 'optimizers.png'}", file=sys.stderr)
+
+
+def _print_table(report: dict) -> None:
+    print(f"{'optimizer':<18} {'episodes':>13} {'mean best':>10} {'wall s':>12}  best per seed")
+    for name, r in report["results"].items():
+        episodes = f"{min(r['episodes']):,}-{max(r['episodes']):,}"
+        seconds = f"{min(r['seconds']):.0f}-{max(r['seconds']):.0f}"
+        best = " / ".join(f"{b:.3f}" for b in r["best"])
+        print(f"{name:<18} {episodes:>13} {r['mean']:>10.4f} {seconds:>12}  {best}")
 
 
 def run_bench_command(args: argparse.Namespace) -> int:

@@ -1,0 +1,273 @@
+"""``sim2real bench optimizers``: every optimizer at one budget of episodes, side by side.
+
+Each named variant of ``OPTIMIZERS`` is built for a budget and a seed, then driven the same
+way, ask -> simulate -> tell, on its own ``LocalEngine`` of the same character, episode
+length, seed (so the same training starts) and threads, until it stops or has used the
+budget. Episodes are counted honestly: every simulated episode is one, the start's
+evaluation and the look-ahead candidates an annealer throws away included (a candidate
+rides ``[anneal] episodes_per_candidate`` episodes; the spider one). No variant ever asks
+for more than the budget leaves.
+
+The variants (a registry: add one with a name and a ``Variant`` function):
+
+- ``anneal``: the paper's single chain, no look-ahead, its rate chosen so the schedule
+  reaches t_final exactly when the budget is spent;
+- ``anneal-lookahead``: the same schedule, with the project's default look-ahead (up to 4
+  candidates at once): faster in wall time, but the thrown-away candidates count, so the
+  budget runs out before the schedule ends;
+- ``chains8``: 8 independent chains in lockstep that adopt the best every iteration, the
+  rate chosen so their schedule ends at the budget;
+- ``cma``: CMA-ES (pycma, popsize 16, sigma0 a quarter of each bound, the single chain's
+  start), as many whole generations as the budget holds.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from sim2real.anneal.engines import LocalEngine
+from sim2real.anneal.settings import make_schedule, step_constants
+from sim2real.errors import ConfigError
+from sim2real.optim import CMAES, Annealer, ChainSet, Schedule
+from sim2real.sim.character import Character, load_character
+
+
+class Optimizer(Protocol):
+    """What the bench drives (optim/: Annealer, ChainSet, CMAES)."""
+
+    evaluations: int
+    fbest: float
+
+    def ask(self, n: int = 1) -> np.ndarray: ...
+    def tell(self, fitness: np.ndarray) -> list: ...
+    def stop(self) -> dict[str, float]: ...
+
+
+@dataclass(frozen=True)
+class Built:
+    """A variant built for one run: the optimizer and the most candidates it asks at once."""
+
+    optimizer: Optimizer
+    batch: int
+
+
+#: builds a variant for (character, seed, budget in candidates evaluated)
+Variant = Callable[[Character, int, int], Built]
+
+
+def schedule_of_length(schedule: Schedule, iterations: int) -> Schedule:
+    """``schedule`` with the rate that reaches t_final after ``iterations`` iterations."""
+    rate = (schedule.t_final / schedule.t_initial) ** (1.0 / max(1, iterations))
+    return replace(schedule, rate=rate)
+
+
+def _task_schedule(character: Character) -> Schedule:
+    from sim2real.anneal.settings import AnnealSettings
+
+    return make_schedule(character, AnnealSettings(character=character.name, out=Path(".")))
+
+
+def _start(character: Character, seed: int) -> np.ndarray:
+    """The single chain's start (anneal/settings.py make_annealer)."""
+    return character.controller.initial_params(np.random.default_rng([seed, 0]))
+
+
+def one_chain(look_ahead: int) -> Variant:
+    """The single chain, ``look_ahead`` candidates at once, its schedule ending at the
+    budget (budget - 1 iterations: the start takes one evaluation)."""
+
+    def build(character: Character, seed: int, budget: int) -> Built:
+        iterations = max(1, budget - 1)
+        schedule = schedule_of_length(_task_schedule(character), iterations)
+        space, step_k = character.controller.space, step_constants(character)
+        annealer = Annealer(space, step_k, schedule, seed, _start(character, seed), iterations)
+        return Built(annealer, look_ahead)
+
+    return build
+
+
+def chains(k: int, scheme: str = "independent") -> Variant:
+    """``k`` chains in lockstep, their schedule ending at the budget."""
+
+    def build(character: Character, seed: int, budget: int) -> Built:
+        iterations = max(1, budget // k - 1)
+        schedule = schedule_of_length(_task_schedule(character), iterations)
+        rngs = [np.random.default_rng([seed, 0, i]) for i in range(k)]
+        x0 = np.stack([character.controller.initial_params(rng) for rng in rngs])
+        space, step_k = character.controller.space, step_constants(character)
+        chain_set = ChainSet(space, step_k, schedule, seed, x0, iterations, scheme=scheme)
+        return Built(chain_set, k)
+
+    return build
+
+
+def cma(popsize: int = 16) -> Variant:
+    """CMA-ES, as many whole generations as the budget holds after the start's evaluation."""
+
+    def build(character: Character, seed: int, budget: int) -> Built:
+        generations = max(1, (budget - 1) // popsize)
+        space = character.controller.space
+        return Built(CMAES(space, _start(character, seed), seed, generations, popsize), popsize)
+
+    return build
+
+
+#: the bench's optimizers, by name, in the order they run and are reported
+OPTIMIZERS: dict[str, Variant] = {
+    "anneal": one_chain(1),
+    "anneal-lookahead": one_chain(max(1, min(os.cpu_count() or 1, 4))),
+    "chains8": chains(8),
+    "cma": cma(16),
+}
+
+
+@dataclass
+class RunTrace:
+    """One optimizer's run with one seed: best fitness after each batch."""
+
+    episodes: list[int] = field(default_factory=list)
+    best: list[float] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def run_one(
+    built: Built,
+    engine: LocalEngine,
+    budget: int,
+    per_candidate: int,
+    should_stop: Callable[[], bool] = lambda: False,
+    clock: Callable[[], float] = time.perf_counter,
+) -> RunTrace:
+    """Drive ``built`` until it stops, has evaluated ``budget`` candidates or
+    ``should_stop()``; episodes = candidates evaluated * ``per_candidate``."""
+    optimizer, trace, started = built.optimizer, RunTrace(), clock()
+    while not optimizer.stop() and optimizer.evaluations < budget and not should_stop():
+        candidates = optimizer.ask(min(built.batch, budget - optimizer.evaluations))
+        if optimizer.evaluations + len(candidates) > budget:
+            raise RuntimeError(f"an optimizer asked past the budget ({len(candidates)})")
+        fitness, _ = engine.evaluate(candidates)
+        optimizer.tell(fitness)
+        trace.episodes.append(optimizer.evaluations * per_candidate)
+        trace.best.append(float(optimizer.fbest))
+    trace.seconds = clock() - started
+    return trace
+
+
+def bench_optimizers(
+    character: str = "spider",
+    episodes: int = 4000,
+    episode_seconds: float = 2.0,
+    seeds: tuple[int, ...] = (1, 2, 3),
+    threads: int = 0,
+    names: list[str] | None = None,
+    progress: Callable[[str], None] = lambda line: None,
+    should_stop: Callable[[], bool] = lambda: False,
+) -> tuple[dict[str, Any], dict[str, list[RunTrace]]]:
+    """(the report ``--json`` prints, the traces the plot draws).
+
+    The report: ``{"results": {NAME: {"best": [per seed], "mean": M, "episodes": [per
+    seed], "seconds": [per seed]}}}``, best training fitness and wall seconds. A stop
+    request (``should_stop``) ends the run in flight after its batch and reports the runs
+    done so far (the cut one included, with its episodes).
+    """
+    names = list(OPTIMIZERS) if names is None else names
+    unknown = [name for name in names if name not in OPTIMIZERS]
+    if unknown:
+        raise ConfigError(
+            f"--optimizers {', '.join(unknown)}: valid optimizers are {', '.join(OPTIMIZERS)}"
+        )
+    loaded = load_character(character)
+    per_candidate = training_episodes(loaded)
+    budget = episodes // per_candidate
+    if budget < 2:
+        raise ConfigError(
+            f"--episodes {episodes}: each {loaded.name} candidate rides {per_candidate} "
+            f"episodes; give at least {2 * per_candidate}"
+        )
+    results: dict[str, Any] = {}
+    traces: dict[str, list[RunTrace]] = {}
+    for name in names:
+        runs: list[RunTrace] = []
+        for seed in seeds:
+            if should_stop():
+                break
+            built = OPTIMIZERS[name](loaded, seed, budget)
+            engine = LocalEngine(loaded, built.batch, episode_seconds, seed, threads)
+            per_candidate = engine.n_starts * engine.n_copies  # what it simulates
+            try:
+                trace = run_one(built, engine, budget, per_candidate, should_stop)
+            finally:
+                engine.close()
+            runs.append(trace)
+            progress(
+                f"{name} seed {seed}: best {trace.best[-1]:.4f} after {trace.episodes[-1]} "
+                f"episodes, {trace.seconds:.1f} s"
+                if trace.best
+                else f"{name} seed {seed}: stopped before its first batch"
+            )
+        runs = [run for run in runs if run.best]
+        if runs:
+            traces[name] = runs
+            best = [run.best[-1] for run in runs]
+            results[name] = {
+                "best": best,
+                "mean": float(np.mean(best)),
+                "episodes": [run.episodes[-1] for run in runs],
+                "seconds": [round(run.seconds, 2) for run in runs],
+            }
+        if should_stop():
+            break
+    return {"results": results}, traces
+
+
+def training_episodes(character: Character) -> int:
+    """Episodes one candidate rides (``[anneal] episodes_per_candidate``), as LocalEngine."""
+    return int(character.config.anneal.episodes_per_candidate)
+
+
+def plot_optimizers(traces: dict[str, list[RunTrace]], path: Path, title: str) -> None:
+    """Best fitness against episodes: per optimizer its mean over the seeds, shaded between
+    the lowest and highest seed (matplotlib: the viz extra)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise ConfigError("--out: the plot needs matplotlib: pip install 'sim2real[viz]'") from exc
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for name, runs in traces.items():
+        end = max(run.episodes[-1] for run in runs)
+        grid = np.linspace(min(run.episodes[0] for run in runs), end, 200)
+        # best so far at each grid point (a step function: the last batch at or before it)
+        curves = np.array([_best_at(run, grid) for run in runs])
+        mean = np.nanmean(curves, axis=0)
+        (line,) = ax.plot(grid, mean, lw=1.6, label=f"{name} ({len(runs)} seeds)")
+        if len(runs) > 1:
+            low, high = np.nanmin(curves, axis=0), np.nanmax(curves, axis=0)
+            ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.2, lw=0)
+    ax.set_xlabel("episodes")
+    ax.set_ylabel("best training fitness")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _best_at(run: RunTrace, grid: np.ndarray) -> np.ndarray:
+    episodes = np.asarray(run.episodes)
+    index = np.searchsorted(episodes, grid, side="right") - 1
+    best = np.asarray(run.best)[np.clip(index, 0, None)]
+    # past its last batch a run that stopped early stays at its best
+    return np.where(index >= 0, best, math.nan)
