@@ -146,10 +146,10 @@ def run_one(
     should_stop: Callable[[], bool] = lambda: False,
     clock: Callable[[], float] = time.perf_counter,
 ) -> RunTrace:
-    """Drive ``built`` until it stops, has evaluated ``budget`` candidates or
-    ``should_stop()``; episodes = candidates evaluated * ``per_candidate``."""
+    """Drive ``built`` until it stops, has evaluated ``budget`` candidates or, after a
+    batch, ``should_stop()``; episodes = candidates evaluated * ``per_candidate``."""
     optimizer, trace, started = built.optimizer, RunTrace(), clock()
-    while not optimizer.stop() and optimizer.evaluations < budget and not should_stop():
+    while not optimizer.stop() and optimizer.evaluations < budget:
         candidates = optimizer.ask(min(built.batch, budget - optimizer.evaluations))
         if optimizer.evaluations + len(candidates) > budget:
             raise RuntimeError(f"an optimizer asked past the budget ({len(candidates)})")
@@ -157,6 +157,8 @@ def run_one(
         optimizer.tell(fitness)
         trace.episodes.append(optimizer.evaluations * per_candidate)
         trace.best.append(float(optimizer.fbest))
+        if should_stop():  # after the batch in flight: a run that started has one
+            break
     trace.seconds = clock() - started
     return trace
 
@@ -199,6 +201,7 @@ def bench_optimizers(
         for seed in seeds:
             if should_stop():
                 break
+            progress(f"{name} seed {seed}: running ({episodes} episodes)...")
             built = OPTIMIZERS[name](loaded, seed, budget)
             engine = LocalEngine(loaded, built.batch, episode_seconds, seed, threads)
             per_candidate = engine.n_starts * engine.n_copies  # what it simulates
@@ -210,10 +213,7 @@ def bench_optimizers(
             progress(
                 f"{name} seed {seed}: best {trace.best[-1]:.4f} after {trace.episodes[-1]} "
                 f"episodes, {trace.seconds:.1f} s"
-                if trace.best
-                else f"{name} seed {seed}: stopped before its first batch"
             )
-        runs = [run for run in runs if run.best]
         if runs:
             traces[name] = runs
             best = [run.best[-1] for run in runs]
