@@ -18,7 +18,9 @@ The variants (a registry: add one with a name and a ``Variant`` function):
 - ``chains8``: 8 independent chains in lockstep that adopt the best every iteration, the
   rate chosen so their schedule ends at the budget;
 - ``cma``: CMA-ES (pycma, popsize 16, sigma0 a quarter of each bound, the single chain's
-  start), as many whole generations as the budget holds.
+  start), as many whole generations as the budget holds;
+- ``cma-sigma0.1``: the same with sigma0 a tenth of each bound: the stronger baseline at
+  4,000 episodes of the spider (``cma`` is still exploring when the budget ends).
 """
 
 from __future__ import annotations
@@ -109,13 +111,13 @@ def chains(k: int, scheme: str = "independent") -> Variant:
     return build
 
 
-def cma(popsize: int = 16) -> Variant:
+def cma(popsize: int = 16, sigma0: float = 0.25) -> Variant:
     """CMA-ES, as many whole generations as the budget holds after the start's evaluation."""
 
     def build(character: Character, seed: int, budget: int) -> Built:
         generations = max(1, (budget - 1) // popsize)
-        space = character.controller.space
-        return Built(CMAES(space, _start(character, seed), seed, generations, popsize), popsize)
+        x0, space = _start(character, seed), character.controller.space
+        return Built(CMAES(space, x0, seed, generations, popsize, sigma0), popsize)
 
     return build
 
@@ -126,6 +128,7 @@ OPTIMIZERS: dict[str, Variant] = {
     "anneal-lookahead": one_chain(max(1, min(os.cpu_count() or 1, 4))),
     "chains8": chains(8),
     "cma": cma(16),
+    "cma-sigma0.1": cma(16, 0.1),
 }
 
 

@@ -26,6 +26,7 @@ on the same numpy build; the replay checks its best against the saved one.
 
 from __future__ import annotations
 
+import contextlib
 from typing import Any
 
 import numpy as np
@@ -89,6 +90,7 @@ class CMAES:
         self.xbest, self.fbest = self.x0.copy(), -np.inf
         self.history: list[list[float]] = []  # every generation's fitness, for state()
         self._pending: np.ndarray | None = None  # the asked points, in pycma's coordinates
+        self._blas: Any = None  # threadpoolctl's controller; False: not installed
         self._build()
 
     @property
@@ -127,14 +129,35 @@ class CMAES:
         self.es = self._call(self.cma.CMAEvolutionStrategy, z0.tolist(), self.sigma0, options)
 
     def _call(self, function: Any, *args: Any) -> Any:
-        """``function(*args)`` with numpy's global generator swapped for this run's."""
+        """``function(*args)`` with numpy's global generator swapped for this run's, and
+        BLAS on one thread (see ``_one_blas_thread``)."""
         outer = np.random.get_state()
         np.random.set_state(self._rng_state)
         try:
-            return function(*args)
+            with self._one_blas_thread():
+                return function(*args)
         finally:
             self._rng_state = np.random.get_state()
             np.random.set_state(outer)
+
+    def _one_blas_thread(self) -> Any:
+        """A context that holds BLAS to one thread (threadpoolctl, in the cma extra).
+
+        pycma's eigendecomposition is small (n_params squared); OpenBLAS's worker threads
+        then keep spinning and take the cores from MuJoCo's: measured on the spider (80
+        parameters, 16 candidates of 0.5 s, 2 cores), 9 ms of pycma and 91 ms of
+        simulation per generation with them, 2.8 ms and 59 ms on one thread.
+        """
+        if self._blas is None:
+            try:
+                from threadpoolctl import ThreadpoolController
+            except ImportError:
+                self._blas = False
+            else:
+                self._blas = ThreadpoolController()
+        if self._blas is False:
+            return contextlib.nullcontext()
+        return self._blas.limit(limits=1, user_api="blas")
 
     def _to_params(self, z: np.ndarray) -> np.ndarray:
         return self.space.project(self.space.lower + z * self.width)
