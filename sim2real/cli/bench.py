@@ -102,7 +102,7 @@ def register_optimizers(sub: SubParsers) -> None:
 
 def run_optimizers_command(args: argparse.Namespace) -> int:
     """Run ``bench optimizers``; exit status (128 + the signal's number when stopped)."""
-    from sim2real.bench_optimizers import OPTIMIZERS, bench_optimizers, plot_optimizers
+    from sim2real.bench_optimizers import OPTIMIZERS, bench_optimizers
     from sim2real.characters import character_dir
     from sim2real.deploy.stop import StopRequest
     from sim2real.errors import ConfigError
@@ -131,7 +131,7 @@ def run_optimizers_command(args: argparse.Namespace) -> int:
     finally:
         restore()
     if args.out is not None and traces:
-        _write_out(args, report, traces, plot_optimizers)
+        _write_out(args, report, traces)
     if args.json:
         print(json.dumps(report))
     else:
@@ -142,7 +142,10 @@ def run_optimizers_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_out(args: argparse.Namespace, report: dict, traces: dict, plot: object) -> None:
+def _write_out(args: argparse.Namespace, report: dict, traces: dict) -> None:
+    """DIR/optimizers.json (the report and every run's trace) and DIR/optimizers.png."""
+    from sim2real.bench_optimizers import plot_optimizers
+
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     runs = {
@@ -153,7 +156,7 @@ def _write_out(args: argparse.Namespace, report: dict, traces: dict, plot: objec
     title = f"{args.character}, {args.episode_seconds:g} s episodes, seeds " + " ".join(
         str(s) for s in args.seeds
     )
-    plot(traces, out / "optimizers.png", title)  # type: ignore[operator]
+    plot_optimizers(traces, out / "optimizers.png", title)
     print(f"bench optimizers: wrote {out / 'optimizers.png'}", file=sys.stderr)
 
 
