@@ -50,9 +50,8 @@ def register(sub: SubParsers) -> None:
 
 
 def register_optimizers(sub: SubParsers) -> None:
-    """Add ``bench optimizers``."""
-    from sim2real.bench_optimizers import OPTIMIZERS
-
+    """Add ``bench optimizers`` (nothing imported: the deploy runtime builds this parser
+    without MuJoCo)."""
     opt = sub.add_parser(
         "optimizers",
         help="the optimizers side by side at one budget of episodes",
@@ -85,7 +84,8 @@ def register_optimizers(sub: SubParsers) -> None:
         nargs="+",
         default=None,
         metavar="NAME",
-        help=f"which to run: {', '.join(OPTIMIZERS)} (default: all)",
+        help="which to run (default: all of bench_optimizers.OPTIMIZERS: anneal, "
+        "anneal-lookahead, chains8, cma, cma-sigma0.1, ...); an unknown name lists them",
     )
     add_threads(opt)
     add_json(opt, 'print {"results": {NAME: {"best", "mean", "episodes", "seconds"}}}')
