@@ -8,12 +8,12 @@ import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from sim2real.cli.anneal_fine_tune import add_fine_tune_flags, check_fine_tune_inputs
 from sim2real.cli.options import (
     SubParsers,
     add_threads,
     default_candidates,
     int_at_least,
-    non_negative_float,
     non_negative_int,
     positive_float,
     positive_int,
@@ -106,52 +106,7 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         "FIT whose file has an [uncertainty] table (sysid's servo_fit.toml), the servo ranges "
         "are centred on the fit and as wide as its uncertainty ([randomize] fit_sigmas)",
     )
-    parser.add_argument(
-        "--servo-params",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="train on servos that differ from the servo model as this servo-parameter "
-        "file says (TOML [servo], e.g. sysid's servo_fit.toml: a policy for that rig); "
-        "recorded in the policy's provenance",
-    )
-    parser.add_argument(
-        "--effort-penalty",
-        type=non_negative_float,
-        default=None,
-        metavar="W",
-        help="fitness lost [m] per unit of each servo's mean squared load above --effort-free "
-        "(torque over stall torque, squared: what heats the motor), summed over the servos; "
-        "replaces the task.toml's [fitness] effort_penalty (spider: 0, off). 20 with "
-        "--effort-free 0.3 made models/spider/policy_rig.json, whose servos stay below 65 degC "
-        "for five minutes (firmware_notes/thermal.md)",
-    )
-    parser.add_argument(
-        "--effort-free",
-        type=non_negative_float,
-        default=None,
-        metavar="E",
-        help="effort that costs nothing: only each servo's mean squared load above E is "
-        "penalised (replaces [fitness] effort_free, 0); e.g. 0.3 with --effort-penalty 20 "
-        "holds a gait near E without pushing it towards standing still",
-    )
-    parser.add_argument(
-        "--anneal-frequency",
-        action="store_true",
-        help="anneal the spider's (FDC's) base frequency too, within the task's "
-        "frequency_range_hz, as [controller] anneal_frequency = true would: a gait retimed "
-        "to slower or laggier servos (sim2real adapt uses it); the policy records it and "
-        "runs on the task as it is",
-    )
-    parser.add_argument(
-        "--init",
-        type=Path,
-        default=None,
-        metavar="POLICY",
-        help="start from this policy.json's parameters instead of the controller's initial "
-        "draw: fine-tuning; pair it with a cool schedule (e.g. --t-initial 0.05) so the "
-        "gait is refined rather than forgotten",
-    )
+    add_fine_tune_flags(parser)
     sched = parser.add_argument_group("schedule (defaults from task.toml [anneal])")
     sched.add_argument("--t-initial", type=positive_float, help="start temperature (1.0)")
     sched.add_argument("--t-final", type=positive_float, help="final temperature (0.001)")
@@ -165,6 +120,25 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         "--fitness-scale",
         type=positive_float,
         help="s in the acceptance probability exp(delta / (T s)) (0.05 m)",
+    )
+    opt = parser.add_argument_group("optimizer")
+    opt.add_argument(
+        "--optimizer",
+        choices=("anneal", "cma"),
+        default="anneal",
+        help="anneal: the paper's simulated annealing (default); cma: CMA-ES, the usual "
+        "baseline (pip install 'sim2real[cma]'), from the same start, sigma0 a quarter of "
+        "each bound's width, phases wrapped. With cma, --iterations counts generations of "
+        "--popsize candidates (default: as many candidates as the schedule has iterations, "
+        "ceil(34,536 / 16) = 2,159 generations for the spider), plus one for the start; "
+        "pycma's own stopping rules may end it sooner. The schedule flags and --chains are "
+        "the annealer's and are refused with cma",
+    )
+    opt.add_argument(
+        "--popsize",
+        type=int_at_least(2),
+        default=16,
+        help="with --optimizer cma: candidates per generation, simulated together (16)",
     )
     par = parser.add_argument_group("parallel annealing (the paper's future work)")
     par.add_argument(
@@ -324,7 +298,8 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         )
     character_dir(args.character)
     check_terrain(args.terrain)
-    _check_fine_tune_inputs(args)  # bad files fail before --out exists
+    _check_optimizer_flags(args)
+    check_fine_tune_inputs(args)  # bad files fail before --out exists
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
     prepare_out_dir(out, args.force)
     settings = AnnealSettings(
@@ -362,6 +337,8 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         effort_penalty=args.effort_penalty,
         effort_free=args.effort_free,
         anneal_frequency=args.anneal_frequency,
+        optimizer=args.optimizer,
+        popsize=args.popsize,
         command=shlex.join(["sim2real", *argv]),
     )
     return print_run(
@@ -369,16 +346,27 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
     )
 
 
-def _check_fine_tune_inputs(args: argparse.Namespace) -> None:
-    """Read --servo-params and --init once, so that a bad file is refused up front."""
-    from sim2real.anneal.settings import controller_overrides, initial_policy_params, servo_fit
-    from sim2real.sim.character import load_character
+def _check_optimizer_flags(args: argparse.Namespace) -> None:
+    """--optimizer cma takes none of the annealer's flags; pycma must be installed."""
+    if args.optimizer != "cma":
+        return
+    annealer_only = {
+        "--chains": args.chains != 1,
+        "--t-initial": args.t_initial is not None,
+        "--t-final": args.t_final is not None,
+        "--rate": args.rate is not None,
+        "--moves": args.moves is not None,
+        "--fitness-scale": args.fitness_scale is not None,
+    }
+    given = [flag for flag, set_ in annealer_only.items() if set_]
+    if given:
+        raise ConfigError(
+            f"--optimizer cma: {', '.join(given)} belong to the annealer; drop them "
+            "(--iterations and --popsize set CMA-ES's budget)"
+        )
+    from sim2real.optim.cmaes import import_cma
 
-    servo_fit(args.servo_params)
-    overrides = controller_overrides(args.anneal_frequency)
-    character = load_character(args.character, controller_overrides=overrides)
-    if args.init is not None:
-        initial_policy_params(character, args.init)
+    import_cma()
 
 
 def print_run(run: RunSummary, stop: StopRequest | None = None) -> int:
