@@ -39,6 +39,7 @@ from sim2real.anneal.engines import LocalEngine
 from sim2real.anneal.settings import make_schedule, step_constants
 from sim2real.errors import ConfigError
 from sim2real.optim import CMAES, Annealer, ChainSet, Schedule
+from sim2real.optim.adaptive import AdaptiveAnnealer, StepAdaptation
 from sim2real.sim.character import Character, load_character
 
 
@@ -96,6 +97,22 @@ def one_chain(look_ahead: int) -> Variant:
     return build
 
 
+def adaptive_chain(adaptation: StepAdaptation) -> Variant:
+    """The single chain with step factors per group (optim/adaptive.py), no look-ahead,
+    its schedule ending at the budget."""
+
+    def build(character: Character, seed: int, budget: int) -> Built:
+        iterations = max(1, budget - 1)
+        schedule = schedule_of_length(_task_schedule(character), iterations)
+        space, step_k = character.controller.space, step_constants(character)
+        x0 = _start(character, seed)
+        return Built(
+            AdaptiveAnnealer(space, step_k, schedule, seed, x0, iterations, adaptation), 1
+        )
+
+    return build
+
+
 def chains(k: int, scheme: str = "independent") -> Variant:
     """``k`` chains in lockstep, their schedule ending at the budget."""
 
@@ -129,6 +146,9 @@ OPTIMIZERS: dict[str, Variant] = {
     "chains8": chains(8),
     "cma": cma(16),
     "cma-sigma0.1": cma(16, 0.1),
+    "adaptive": adaptive_chain(StepAdaptation()),
+    "adaptive-0.4": adaptive_chain(StepAdaptation(target=0.4)),
+    "adaptive-0.15": adaptive_chain(StepAdaptation(target=0.15)),
 }
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from sim2real.errors import BusError, ConfigError
-from sim2real.hal.provisioning import await_answer, torque_off_id, write_id
+from sim2real.hal.provisioning import answers_within, await_answer, torque_off_id, write_id
 from sim2real.hal.types import ServoBus, TransferError
 from sim2real.servos.control_table import Register
 from sim2real.servos.models import BAUD_RATES, XL430_W250, baud_code, servo_model_by_number
@@ -330,7 +330,7 @@ def find_id(open_at: OpenAt, servo_id: int, bauds: list[int]) -> int:
     """
     for baud in bauds:
         with contextlib.suppress(BusError), open_at(baud) as bus:
-            if bus.answers(servo_id):
+            if answers_within(bus, servo_id):
                 return baud
     raise BusError(
         f"servo id {servo_id} answers at none of {', '.join(map(str, bauds))} bit/s; run "
@@ -362,7 +362,7 @@ def reboot_id(bus: RawBus, servo_id: int, clock: Callable[[], float]) -> float:
     One REBOOT only (sent again it would reboot the servo mid-boot); an XL430 may reboot
     without a status (DynamixelSDK #283), so a missing status is no failure.
     """
-    if not bus.answers(servo_id):
+    if not answers_within(bus, servo_id):
         raise BusError(f"servo id {servo_id} does not answer; run `sim2real hw scan`", servo_id)
     start = clock()
     with contextlib.suppress(TransferError):
@@ -387,7 +387,7 @@ def factory_reset(
         (its id after, its baud after [bit/s], how long it took to answer [s]).
     """
     with open_at(baud) as bus:
-        if not bus.answers(servo_id):
+        if not answers_within(bus, servo_id):
             raise BusError(
                 f"servo id {servo_id} does not answer at {baud} bit/s; run `sim2real hw scan "
                 "--all-bauds`",
@@ -422,7 +422,7 @@ def blink(
     """Blink the servo's LED (address 65) on and off at 1 / (2 ``half_period_s``) Hz for
     ``seconds``, then leave it off (in ``finally``); how many times it lit."""
     led: Register = X_TABLE["led"]
-    if not bus.answers(servo_id):
+    if not answers_within(bus, servo_id):
         raise BusError(f"servo id {servo_id} does not answer; run `sim2real hw scan`", servo_id)
     flashes = max(1, round(seconds / (2 * half_period_s)))
     try:

@@ -202,6 +202,16 @@ def reboot_servo(bus: ServoBus, joint: str) -> int:
     return bus.read_register(joint, bus.rig.joint(joint).model.table["hardware_error_status"])
 
 
+#: pings before a servo id counts as silent (one lost to a host pause of 30-80 ms on a
+#: shared machine, or to a servo still busy with its EEPROM write, is not silence)
+ID_PING_ATTEMPTS = 4
+
+
+def answers_within(bus: ServoBus, servo_id: int, attempts: int = ID_PING_ATTEMPTS) -> bool:
+    """Whether ``servo_id`` answers one of ``attempts`` pings."""
+    return any(bus.answers(servo_id) for _ in range(attempts))
+
+
 def write_id(bus: ServoBus, from_id: int, to_id: int) -> None:
     """Write the ID register of ``from_id`` (torque must be off) and check ``to_id`` answers.
 
@@ -226,7 +236,7 @@ def write_id(bus: ServoBus, from_id: int, to_id: int) -> None:
             f"{status_error_text(error)})",
             servo_id=from_id,
         )
-    if not bus.answers(to_id):
+    if not answers_within(bus, to_id):
         raise BusError(
             f"servo id {to_id} does not answer after servo id {from_id} was given that id; "
             "run `sim2real hw scan --all-bauds`",
@@ -257,11 +267,11 @@ def change_id(bus: ServoBus, from_id: int, to_id: int) -> None:
         BusError: ``from_id`` does not answer, refuses, or ``to_id`` is silent after.
         ConfigError: a servo already answers to ``to_id``.
     """
-    if not bus.answers(from_id):
+    if not answers_within(bus, from_id):
         raise BusError(f"servo id {from_id} does not answer; run `sim2real hw scan`")
     if from_id == to_id:
         return
-    if bus.answers(to_id):
+    if answers_within(bus, to_id):
         raise ConfigError(f"--to {to_id}: a servo with that id is already on the bus")
     torque_off_id(bus, from_id)
     write_id(bus, from_id, to_id)

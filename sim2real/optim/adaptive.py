@@ -1,0 +1,141 @@
+"""Simulated annealing whose step sizes adapt per parameter group (after Corana et al. 1987).
+
+The paper's annealer (annealer.py) moves a parameter of group g by ``r k_g (T + 1)``
+with fixed step constants k_g: too large late in a run (most moves are rejected), or
+too small early on. ``AdaptiveAnnealer`` keeps everything else of the paper's chain —
+the moves, the Metropolis rule, the schedule, one random stream per iteration — and
+scales each group's k_g by a factor that holds the group's acceptance near ``target``:
+every ``window`` iterations, for each group whose parameters were moved, with
+acceptance a (accepted moves over moves of that group in the window)::
+
+    factor_g <- factor_g * exp(gain * (a - target))        clipped to [min_factor, max_factor]
+
+Corana et al. ("Minimizing multimodal functions of continuous variables with the
+simulated annealing algorithm", ACM TOMS 13(3), 1987) adapt each variable's step to hold
+acceptance between 0.4 and 0.6; the target here is lower by default, as a chain that moves
+M of n parameters at once wants smaller steps. The factors are part of the state
+(checkpoints), and the run still depends only on the seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from sim2real.optim.annealer import Annealer, LogRow
+from sim2real.optim.schedule import Schedule
+from sim2real.optim.space import ParameterSpace
+
+
+@dataclass(frozen=True)
+class StepAdaptation:
+    """How the step factors adapt.
+
+    Attributes:
+        target: the acceptance each group's factor steers towards.
+        window: iterations between two updates.
+        gain: the update's gain (ln-factor change per unit of acceptance error).
+        min_factor, max_factor: bounds of each group's factor on its k.
+    """
+
+    target: float = 0.25
+    window: int = 25
+    gain: float = 2.0
+    min_factor: float = 0.02
+    max_factor: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.target < 1.0:
+            raise ValueError(f"target acceptance {self.target} must be in (0, 1)")
+        if self.window < 1 or self.gain <= 0.0:
+            raise ValueError("window must be >= 1 and gain > 0")
+        if not 0.0 < self.min_factor <= 1.0 <= self.max_factor:
+            raise ValueError("need 0 < min_factor <= 1 <= max_factor")
+
+
+class AdaptiveAnnealer(Annealer):
+    """The paper's chain with step factors per group (module docstring).
+
+    Args: as ``Annealer``, plus ``adaptation`` (``StepAdaptation``).
+    """
+
+    def __init__(
+        self,
+        space: ParameterSpace,
+        step_k: np.ndarray,
+        schedule: Schedule,
+        seed: int,
+        x0: np.ndarray,
+        max_iterations: int | None = None,
+        adaptation: StepAdaptation | None = None,
+    ) -> None:
+        super().__init__(space, step_k, schedule, seed, x0, max_iterations)
+        self.adaptation = adaptation or StepAdaptation()
+        self.base_k = self.step_k.copy()
+        self.groups = sorted(set(space.groups))
+        self._group_of = np.array([self.groups.index(g) for g in space.groups])
+        self.factors = np.ones(len(self.groups))
+        self._moves = np.zeros(len(self.groups))
+        self._accepted = np.zeros(len(self.groups))
+
+    def ask(self, n: int = 1) -> np.ndarray:
+        """As ``Annealer.ask``, but never past the next update (every ``window``-th
+        iteration): the candidates after it need its steps, so look-ahead still never
+        changes a run."""
+        if self.started:
+            n = min(int(n), self.adaptation.window - self.iteration % self.adaptation.window)
+        return super().ask(n)
+
+    def tell(self, fitness: np.ndarray) -> list[LogRow]:
+        """As ``Annealer.tell``; at every ``window``-th iteration (the last one told, as
+        ``ask`` ensures) the factors change."""
+        rows = super().tell(fitness)
+        for row in rows:
+            if row.iteration == 0:
+                continue
+            idx, _, _ = self._draws(row.iteration)
+            groups = self._group_of[idx]
+            np.add.at(self._moves, groups, 1.0)
+            if row.accepted:
+                np.add.at(self._accepted, groups, 1.0)
+        if self.started and self.iteration % self.adaptation.window == 0 and self.iteration:
+            self._update()
+        return rows
+
+    def _update(self) -> None:
+        a = self.adaptation
+        moved = self._moves > 0
+        rate = np.divide(self._accepted, self._moves, out=np.zeros_like(self._moves), where=moved)
+        change = np.where(moved, np.exp(a.gain * (rate - a.target)), 1.0)
+        self.factors = np.clip(self.factors * change, a.min_factor, a.max_factor)
+        self.step_k = self.base_k * self.factors[self._group_of]
+        self._moves[:] = 0.0
+        self._accepted[:] = 0.0
+
+    def state(self) -> dict[str, Any]:
+        out = super().state()
+        out["adaptation"] = {
+            "settings": asdict(self.adaptation),
+            "groups": self.groups,
+            "factors": self.factors.tolist(),
+            "moves": self._moves.tolist(),
+            "accepted": self._accepted.tolist(),
+        }
+        return out
+
+    def restore(self, state: dict[str, Any]) -> None:
+        super().restore(state)
+        saved = state.get("adaptation")
+        if saved is None or list(saved["groups"]) != self.groups:
+            raise ValueError("the checkpoint is not of an adaptive annealer of these groups")
+        self.factors = np.asarray(saved["factors"], dtype=np.float64)
+        self._moves = np.asarray(saved["moves"], dtype=np.float64)
+        self._accepted = np.asarray(saved["accepted"], dtype=np.float64)
+        self.step_k = self.base_k * self.factors[self._group_of]
+
+    def factor_summary(self) -> dict[str, float]:
+        """Each group's present factor on its step constant."""
+        return {g: float(f) for g, f in zip(self.groups, self.factors, strict=True)}
+

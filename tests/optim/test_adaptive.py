@@ -1,0 +1,79 @@
+"""The adaptive annealer: step factors follow acceptance, the rest is the paper's chain."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim2real.optim import Annealer, ParameterSpace, Schedule
+from sim2real.optim.adaptive import AdaptiveAnnealer, StepAdaptation
+from tests.optim.test_annealer import OPTIMUM, toy_fitness
+
+
+def _space() -> ParameterSpace:
+    n = len(OPTIMUM)
+    return ParameterSpace(
+        names=tuple(f"x{i}" for i in range(n)),
+        groups=("a", "a", "a", "b", "b", "b"),
+        lower=np.full(n, -5.0),
+        upper=np.full(n, 5.0),
+        periodic=np.zeros(n, dtype=bool),
+    )
+
+
+SCHEDULE = Schedule(rate=0.995, moves_per_iteration=2, fitness_scale=0.5)
+X0 = np.full(len(OPTIMUM), 4.0)
+
+
+def _drive(annealer: Annealer, fitness, candidates: int = 1) -> Annealer:
+    while not annealer.stop():
+        annealer.tell(fitness(annealer.ask(candidates)))
+    return annealer
+
+
+def test_without_an_update_it_is_the_paper_s_chain_bit_for_bit() -> None:
+    never = StepAdaptation(window=10**9)
+    plain = _drive(Annealer(_space(), np.full(6, 0.2), SCHEDULE, 5, X0), toy_fitness)
+    adaptive = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 5, X0, None, never)
+    _drive(adaptive, toy_fitness)
+    assert adaptive.fbest == plain.fbest
+    assert np.array_equal(adaptive.xbest, plain.xbest)
+
+
+def test_factors_shrink_where_moves_are_rejected_and_grow_where_accepted() -> None:
+    """Group a pays for any move, group b is free: a's steps shrink to the floor, b's
+    grow to the ceiling."""
+
+    def fitness(x: np.ndarray) -> np.ndarray:
+        x = np.atleast_2d(x)
+        return -1e3 * np.sum(np.abs(x[:, :3] - X0[:3]), axis=1)
+
+    settings = StepAdaptation(target=0.25, window=10, min_factor=0.05, max_factor=4.0)
+    annealer = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 1, X0, 400, settings)
+    _drive(annealer, fitness)
+    factors = annealer.factor_summary()
+    assert factors["a"] == pytest.approx(0.05)
+    assert factors["b"] == pytest.approx(4.0)
+
+
+def test_it_finds_the_toy_optimum_and_look_ahead_does_not_change_the_run() -> None:
+    one = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 11, X0)
+    _drive(one, toy_fitness)
+    four = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 11, X0)
+    _drive(four, toy_fitness, candidates=4)
+    assert one.fbest > -0.05
+    assert four.fbest == one.fbest and np.array_equal(four.xbest, one.xbest)
+
+
+def test_a_restored_state_continues_the_same_run() -> None:
+    whole = _drive(AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 3, X0), toy_fitness)
+    first = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 3, X0)
+    for _ in range(137):
+        first.tell(toy_fitness(first.ask(1)))
+    second = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 3, X0)
+    second.restore(first.state())
+    _drive(second, toy_fitness)
+    assert second.fbest == whole.fbest and np.array_equal(second.xbest, whole.xbest)
+    plain_state = Annealer(_space(), np.full(6, 0.2), SCHEDULE, 3, X0).state()
+    with pytest.raises(ValueError, match="adaptive"):
+        second.restore(plain_state)
