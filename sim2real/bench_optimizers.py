@@ -106,9 +106,7 @@ def adaptive_chain(adaptation: StepAdaptation) -> Variant:
         schedule = schedule_of_length(_task_schedule(character), iterations)
         space, step_k = character.controller.space, step_constants(character)
         x0 = _start(character, seed)
-        return Built(
-            AdaptiveAnnealer(space, step_k, schedule, seed, x0, iterations, adaptation), 1
-        )
+        return Built(AdaptiveAnnealer(space, step_k, schedule, seed, x0, iterations, adaptation), 1)
 
     return build
 

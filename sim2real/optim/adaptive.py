@@ -138,4 +138,3 @@ class AdaptiveAnnealer(Annealer):
     def factor_summary(self) -> dict[str, float]:
         """Each group's present factor on its step constant."""
         return {g: float(f) for g, f in zip(self.groups, self.factors, strict=True)}
-
