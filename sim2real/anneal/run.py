@@ -45,7 +45,7 @@ from sim2real.anneal.settings import (
     servo_fit,
 )
 from sim2real.errors import ConfigError
-from sim2real.optim import CMAES, Annealer, AnnealResult, ChainSet, Schedule
+from sim2real.optim import CMAES, AdaptiveAnnealer, Annealer, AnnealResult, ChainSet, Schedule
 from sim2real.policy.policy_file import save_policy
 from sim2real.sim.character import load_character, make_policy
 from sim2real.sim.scene import file_sha256
@@ -278,6 +278,12 @@ def optimizer_provenance(optimizer: Annealer | ChainSet | CMAES, schedule: Sched
     CMA-ES's settings (``optimizer`` "cma", ``cma``: optim/cmaes.py ``settings``)."""
     if isinstance(optimizer, CMAES):
         return {"optimizer": "cma", "cma": optimizer.settings()}
+    if isinstance(optimizer, AdaptiveAnnealer):
+        return {
+            "optimizer": "adaptive",
+            "schedule": asdict(schedule),
+            "adaptation": asdict(optimizer.adaptation),
+        }
     return {"optimizer": "anneal", "schedule": asdict(schedule)}
 
 

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from sim2real.errors import ConfigError
-from sim2real.optim import CMAES, Annealer, ChainSet, Schedule
+from sim2real.optim import CMAES, AdaptiveAnnealer, Annealer, ChainSet, Schedule
 from sim2real.sim.character import Character
 from sim2real.sim.servo import ServoDeviation, ServoUncertainty
 
@@ -52,7 +52,8 @@ class AnnealSettings:
         effort_free: replaces ``[fitness] effort_free`` (the effort that costs nothing).
         anneal_frequency: anneal an FDC's base frequency too (``[controller]
             anneal_frequency``, within its frequency_range_hz), whatever the task says.
-        optimizer: "anneal" (the paper's, the default) or "cma" (CMA-ES, optim/cmaes.py:
+        optimizer: "anneal" (the paper's, the default), "adaptive" (its chain with step
+            sizes that adapt per group, optim/adaptive.py) or "cma" (CMA-ES, optim/cmaes.py:
             ``iterations`` then counts generations of ``popsize`` candidates; by default
             as many generations as the schedule's iterations make candidates).
     """
@@ -96,7 +97,7 @@ class AnnealSettings:
     popsize: int = 16
 
 
-OPTIMIZERS = ("anneal", "cma")
+OPTIMIZERS = ("anneal", "adaptive", "cma")
 
 
 def controller_overrides(anneal_frequency: bool) -> dict[str, Any]:
@@ -145,7 +146,8 @@ def make_annealer(
     character: Character, settings: AnnealSettings, schedule: Schedule
 ) -> Annealer | ChainSet | CMAES:
     """One chain (the paper's) or ``settings.chains`` in lockstep, from the run's seed;
-    or, with ``optimizer`` "cma", CMA-ES from the single chain's start.
+    or, with ``optimizer`` "adaptive", the single chain with step factors per parameter
+    group (optim/adaptive.py); or, with "cma", CMA-ES from the single chain's start.
 
     The single chain starts from ``default_rng([seed, 0])``, chain k of several from
     ``default_rng([seed, 0, k])``.
@@ -169,8 +171,12 @@ def make_annealer(
             return CMAES(space, x0, seed, generations, popsize)
         except ValueError as exc:
             raise ConfigError(f"--optimizer cma: {exc}") from exc
+    if settings.optimizer == "adaptive" and settings.chains > 1:
+        raise ConfigError("--optimizer adaptive runs one chain; drop --chains")
     if settings.chains <= 1:
         x0 = controller.initial_params(np.random.default_rng([seed, 0])) if init is None else init
+        if settings.optimizer == "adaptive":
+            return AdaptiveAnnealer(space, step_k, schedule, seed, x0, settings.iterations)
         return Annealer(space, step_k, schedule, seed, x0, settings.iterations)
     rngs = [np.random.default_rng([seed, 0, k]) for k in range(settings.chains)]
     if init is None:

@@ -124,9 +124,12 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
     opt = parser.add_argument_group("optimizer")
     opt.add_argument(
         "--optimizer",
-        choices=("anneal", "cma"),
+        choices=("anneal", "adaptive", "cma"),
         default="anneal",
-        help="anneal: the paper's simulated annealing (default); cma: CMA-ES, the usual "
+        help="anneal: the paper's simulated annealing (default); adaptive: the same chain "
+        "and schedule with each parameter group's step size adapted to hold a 25 %% "
+        "acceptance (Corana et al. 1987; `sim2real bench optimizers` compares them); cma: "
+        "CMA-ES, the usual "
         "baseline (pip install 'sim2real[cma]'), from the same start, sigma0 a quarter of "
         "each bound's width, phases wrapped. With cma, --iterations counts generations of "
         "--popsize candidates (default: as many candidates as the schedule has iterations, "

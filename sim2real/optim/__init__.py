@@ -6,6 +6,7 @@ Every optimizer offers ask / tell / stop / result (pycma's interface) and state 
 anneal/ drives one over simulated episodes, sysid/ over replays of a deploy log.
 """
 
+from sim2real.optim.adaptive import AdaptiveAnnealer, StepAdaptation
 from sim2real.optim.annealer import Annealer, AnnealResult, LogRow
 from sim2real.optim.chains import SCHEMES, ChainSet
 from sim2real.optim.cmaes import CMAES
@@ -15,10 +16,12 @@ from sim2real.optim.space import ParameterSpace
 __all__ = [
     "CMAES",
     "SCHEMES",
+    "AdaptiveAnnealer",
     "AnnealResult",
     "Annealer",
     "ChainSet",
     "LogRow",
     "ParameterSpace",
     "Schedule",
+    "StepAdaptation",
 ]

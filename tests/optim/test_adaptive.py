@@ -77,3 +77,20 @@ def test_a_restored_state_continues_the_same_run() -> None:
     plain_state = Annealer(_space(), np.full(6, 0.2), SCHEDULE, 3, X0).state()
     with pytest.raises(ValueError, match="adaptive"):
         second.restore(plain_state)
+
+
+def test_anneal_optimizer_adaptive_records_it(tmp_path) -> None:
+    import json
+
+    from sim2real.cli import main
+
+    out = tmp_path / "run"
+    args = ["anneal", "spider", "--optimizer", "adaptive", "--iterations", "30"]
+    assert (
+        main([*args, "--episode-seconds", "0.5", "--threads", "1", "--quiet", "--out", str(out)])
+        == 0
+    )
+    provenance = json.loads((out / "policy.json").read_text())["provenance"]
+    assert provenance["optimizer"] == "adaptive"
+    assert provenance["adaptation"]["target"] == StepAdaptation().target
+    assert main([*args, "--chains", "2", "--out", str(tmp_path / "never")]) == 2
