@@ -20,7 +20,10 @@ The variants (a registry: add one with a name and a ``Variant`` function):
 - ``cma``: CMA-ES (pycma, popsize 16, sigma0 a quarter of each bound, the single chain's
   start), as many whole generations as the budget holds;
 - ``cma-sigma0.1``: the same with sigma0 a tenth of each bound: the stronger baseline at
-  4,000 episodes of the spider (``cma`` is still exploring when the budget ends).
+  4,000 episodes of the spider (``cma`` is still exploring when the budget ends);
+- ``adaptive``: the single chain of ``anneal`` with step factors per parameter group that
+  hold a 25 % acceptance (optim/adaptive.py, ``anneal --optimizer adaptive``);
+  ``adaptive-0.4`` holds 40 % (Corana's band), which measured worse on the spider.
 """
 
 from __future__ import annotations
@@ -146,7 +149,6 @@ OPTIMIZERS: dict[str, Variant] = {
     "cma-sigma0.1": cma(16, 0.1),
     "adaptive": adaptive_chain(StepAdaptation()),
     "adaptive-0.4": adaptive_chain(StepAdaptation(target=0.4)),
-    "adaptive-0.15": adaptive_chain(StepAdaptation(target=0.15)),
 }
 
 
