@@ -108,7 +108,18 @@ class BatchEpisodes:
     # --- reset ---------------------------------------------------------------------
 
     def targets(self, actions: np.ndarray) -> np.ndarray:
-        """(N, J) PD targets [rad] of (N, J) normalized actions (clipped to [-1, 1])."""
+        """(N, J) PD targets [rad] of (N, J) normalized actions (clipped to [-1, 1]).
+
+        Raises:
+            ValueError: an action is NaN or infinite (MuJoCo would zero it silently and
+                the return would be wrong), naming the joints.
+        """
+        actions = np.asarray(actions, dtype=np.float64)
+        bad = ~np.isfinite(actions)
+        if bad.any():
+            columns = np.flatnonzero(bad.any(axis=0)) if bad.ndim > 1 else np.flatnonzero(bad)
+            names = ", ".join(self.scene.joint_names[c] for c in columns)
+            raise ValueError(f"non-finite action for joint(s) {names}")
         return self.center + self.half_range * np.clip(actions, -1.0, 1.0)
 
     def reset(

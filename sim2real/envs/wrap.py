@@ -60,11 +60,14 @@ def wrap_onnx(
         raise ConfigError(f"-o {out}: exists; choose another file or pass --force")
     if not source.is_file():
         raise ConfigError(f"{source}: no such ONNX file")
-    data = source.read_bytes()
-    try:
-        model = onnx.load_from_string(data)
-    except Exception as exc:  # protobuf's DecodeError and friends
-        raise ConfigError(f"{source}: not an ONNX model ({type(exc).__name__})") from exc
+    try:  # onnx.load also reads weights kept beside it (X.onnx.data, torch's large exports)
+        model = onnx.load(str(source))
+    except Exception as exc:  # protobuf's DecodeError, a missing external-data file, ...
+        raise ConfigError(
+            f"{source}: not an ONNX model, or its external data file is missing "
+            f"({type(exc).__name__}: {exc})"
+        ) from exc
+    data = model.SerializeToString()  # the whole model, external weights included
     char = load_character(character)
     names = NamedObservations(char, observations).names
     joints = char.scene.joint_names

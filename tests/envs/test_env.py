@@ -128,3 +128,19 @@ def test_a_fallen_episodes_return_is_evaluates_fitness() -> None:
         assert evaluation.fell[trial] and terminated
         assert total == pytest.approx(evaluation.fitness[trial], abs=1e-9)
         assert steps * env.control_dt == pytest.approx(evaluation.time[trial])
+
+
+def test_a_freshly_imported_x3d_character_passes_the_checker(tmp_path) -> None:
+    """The hexapod's X3D through `sim2real import-x3d` into a new folder, then the checker."""
+    from sim2real.cli import main
+
+    folder = tmp_path / "robot"
+    x3d = character_dir("hexapod") / "hexapod.x3d"
+    assert main(["import-x3d", str(x3d), "-o", str(folder)]) == 0
+    env = envs.make(folder)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        check_env(env, skip_render_check=True)
+    with pytest.raises(ValueError, match="non-finite action"):
+        env.reset(seed=1)
+        env.step(np.full(env.action_space.shape, np.nan))
