@@ -150,3 +150,32 @@ def test_wrap_onnx_needs_no_gymnasium(mlp_onnx, tmp_path) -> None:
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip().endswith("wrapped") and out.is_file()
+
+
+def test_a_model_with_external_weights_is_wrapped(mlp_onnx, tmp_path, capsys) -> None:
+    """torch's large exports keep weights in X.onnx.data beside X.onnx: they are read."""
+    import onnx
+
+    src = mlp_onnx(SPIDER_OBS, 16)
+    split = tmp_path / "split" / "mlp.onnx"
+    split.parent.mkdir()
+    model = onnx.load(str(src))
+    onnx.save_model(
+        model, str(split), save_as_external_data=True, size_threshold=0, location="mlp.onnx.data"
+    )
+    assert (split.parent / "mlp.onnx.data").is_file()
+    out = tmp_path / "policy.onnx"
+    assert _wrap(split, out) == 0
+    obs = np.zeros(SPIDER_OBS)
+    assert OnnxPolicy(out).targets(0.0, obs) == pytest.approx(
+        OnnxPolicy(_wrapped(src, tmp_path)).targets(0.0, obs), abs=1e-12
+    )
+    (split.parent / "mlp.onnx.data").unlink()
+    assert _wrap(split, tmp_path / "never.onnx") == 2
+    assert "external data" in capsys.readouterr().err
+
+
+def _wrapped(src: Path, folder: Path) -> Path:
+    out = folder / "whole.onnx"
+    assert _wrap(src, out) == 0
+    return out
