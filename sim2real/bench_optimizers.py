@@ -114,8 +114,11 @@ def adaptive_chain(adaptation: StepAdaptation) -> Variant:
     return build
 
 
-def chains(k: int, scheme: str = "independent") -> Variant:
-    """``k`` chains in lockstep, their schedule ending at the budget."""
+def chains(
+    k: int, scheme: str = "independent", adaptation: StepAdaptation | None = None
+) -> Variant:
+    """``k`` chains in lockstep, their schedule ending at the budget (each adapting its
+    steps with ``adaptation``, optim/adaptive.py)."""
 
     def build(character: Character, seed: int, budget: int) -> Built:
         iterations = max(1, budget // k - 1)
@@ -123,7 +126,9 @@ def chains(k: int, scheme: str = "independent") -> Variant:
         rngs = [np.random.default_rng([seed, 0, i]) for i in range(k)]
         x0 = np.stack([character.controller.initial_params(rng) for rng in rngs])
         space, step_k = character.controller.space, step_constants(character)
-        chain_set = ChainSet(space, step_k, schedule, seed, x0, iterations, scheme=scheme)
+        chain_set = ChainSet(
+            space, step_k, schedule, seed, x0, iterations, scheme=scheme, adaptation=adaptation
+        )
         return Built(chain_set, k)
 
     return build
@@ -149,6 +154,7 @@ OPTIMIZERS: dict[str, Variant] = {
     "cma-sigma0.1": cma(16, 0.1),
     "adaptive": adaptive_chain(StepAdaptation()),
     "adaptive-0.4": adaptive_chain(StepAdaptation(target=0.4)),
+    "chains8-adaptive": chains(8, adaptation=StepAdaptation()),
 }
 
 

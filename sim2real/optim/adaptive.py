@@ -58,7 +58,8 @@ class StepAdaptation:
 class AdaptiveAnnealer(Annealer):
     """The paper's chain with step factors per group (module docstring).
 
-    Args: as ``Annealer``, plus ``adaptation`` (``StepAdaptation``).
+    Args: as ``Annealer``, plus ``adaptation`` (``StepAdaptation``); ``stream`` and
+    ``temperature_scale`` as for one chain of several (optim/chains.py).
     """
 
     def __init__(
@@ -70,8 +71,12 @@ class AdaptiveAnnealer(Annealer):
         x0: np.ndarray,
         max_iterations: int | None = None,
         adaptation: StepAdaptation | None = None,
+        stream: int | None = None,
+        temperature_scale: float = 1.0,
     ) -> None:
-        super().__init__(space, step_k, schedule, seed, x0, max_iterations)
+        super().__init__(
+            space, step_k, schedule, seed, x0, max_iterations, stream, temperature_scale
+        )
         self.adaptation = adaptation or StepAdaptation()
         self.base_k = self.step_k.copy()
         self.groups = sorted(set(space.groups))

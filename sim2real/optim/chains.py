@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from sim2real.optim.adaptive import AdaptiveAnnealer, StepAdaptation
 from sim2real.optim.annealer import Annealer, AnnealResult, LogRow
 from sim2real.optim.schedule import Schedule
 from sim2real.optim.space import ParameterSpace
@@ -44,6 +45,8 @@ class ChainSet:
         scheme: ``independent`` or ``tempering``.
         exchange_every: iterations between exchanges.
         ladder: with tempering, the hottest chain's temperature over the coldest's.
+        adaptation: each chain adapts its step sizes per group (optim/adaptive.py);
+            None: the paper's fixed steps.
     """
 
     def __init__(
@@ -57,6 +60,7 @@ class ChainSet:
         scheme: str = "independent",
         exchange_every: int = 1,
         ladder: float = 10.0,
+        adaptation: StepAdaptation | None = None,
     ) -> None:
         if scheme not in SCHEMES:
             raise ValueError(f"unknown scheme {scheme!r}; valid: {', '.join(SCHEMES)}")
@@ -71,8 +75,12 @@ class ChainSet:
         scales = (
             ladder ** (np.arange(k) / (k - 1)) if scheme == "tempering" else np.ones(k)
         ).tolist()
-        self.chains = [
+        self.chains: list[Annealer] = [
             Annealer(space, step_k, schedule, seed, x0[i], max_iterations, i, scales[i])
+            if adaptation is None
+            else AdaptiveAnnealer(
+                space, step_k, schedule, seed, x0[i], max_iterations, adaptation, i, scales[i]
+            )
             for i in range(k)
         ]
         self.max_iterations = self.chains[0].max_iterations

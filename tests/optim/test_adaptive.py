@@ -94,3 +94,24 @@ def test_anneal_optimizer_adaptive_records_it(tmp_path) -> None:
     assert provenance["optimizer"] == "adaptive"
     assert provenance["adaptation"]["target"] == StepAdaptation().target
     assert main([*args, "--chains", "2", "--out", str(tmp_path / "never")]) == 2
+
+
+def test_chains_that_adapt_their_steps_restore_and_continue_the_same_run() -> None:
+    from sim2real.optim import ChainSet
+
+    def chain_set() -> ChainSet:
+        x0 = np.stack([X0, -X0, X0 / 2])
+        return ChainSet(
+            _space(), np.full(6, 0.2), SCHEDULE, 4, x0, None, adaptation=StepAdaptation()
+        )
+
+    whole = _drive(chain_set(), toy_fitness)
+    assert all(isinstance(chain, AdaptiveAnnealer) for chain in whole.chains)
+    assert whole.fbest > -0.05
+    first = chain_set()
+    for _ in range(90):
+        first.tell(toy_fitness(first.ask()))
+    second = chain_set()
+    second.restore(first.state())
+    _drive(second, toy_fitness)
+    assert second.fbest == whole.fbest
