@@ -278,11 +278,12 @@ def optimizer_provenance(optimizer: Annealer | ChainSet | CMAES, schedule: Sched
     CMA-ES's settings (``optimizer`` "cma", ``cma``: optim/cmaes.py ``settings``)."""
     if isinstance(optimizer, CMAES):
         return {"optimizer": "cma", "cma": optimizer.settings()}
-    if isinstance(optimizer, AdaptiveAnnealer):
+    chain = optimizer.chains[0] if isinstance(optimizer, ChainSet) else optimizer
+    if isinstance(chain, AdaptiveAnnealer):
         return {
             "optimizer": "adaptive",
             "schedule": asdict(schedule),
-            "adaptation": asdict(optimizer.adaptation),
+            "adaptation": asdict(chain.adaptation),
         }
     return {"optimizer": "anneal", "schedule": asdict(schedule)}
 

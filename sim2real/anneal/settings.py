@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from sim2real.errors import ConfigError
-from sim2real.optim import CMAES, AdaptiveAnnealer, Annealer, ChainSet, Schedule
+from sim2real.optim import CMAES, AdaptiveAnnealer, Annealer, ChainSet, Schedule, StepAdaptation
 from sim2real.sim.character import Character
 from sim2real.sim.servo import ServoDeviation, ServoUncertainty
 
@@ -171,8 +171,6 @@ def make_annealer(
             return CMAES(space, x0, seed, generations, popsize)
         except ValueError as exc:
             raise ConfigError(f"--optimizer cma: {exc}") from exc
-    if settings.optimizer == "adaptive" and settings.chains > 1:
-        raise ConfigError("--optimizer adaptive runs one chain; drop --chains")
     if settings.chains <= 1:
         x0 = controller.initial_params(np.random.default_rng([seed, 0])) if init is None else init
         if settings.optimizer == "adaptive":
@@ -194,6 +192,7 @@ def make_annealer(
             scheme=settings.scheme,
             exchange_every=settings.exchange_every,
             ladder=settings.ladder,
+            adaptation=StepAdaptation() if settings.optimizer == "adaptive" else None,
         )
     except ValueError as exc:
         raise ConfigError(f"--chains/--scheme: {exc}") from exc

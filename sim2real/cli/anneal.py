@@ -127,8 +127,8 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         choices=("anneal", "adaptive", "cma"),
         default="anneal",
         help="anneal: the paper's simulated annealing (default); adaptive: the same chain "
-        "and schedule with each parameter group's step size adapted to hold a 25 %% "
-        "acceptance (Corana et al. 1987; `sim2real bench optimizers` compares them); cma: "
+        "(or --chains) and schedule with each parameter group's step size adapted to hold a "
+        "25 %% acceptance (Corana et al. 1987; `sim2real bench optimizers` compares them); cma: "
         "CMA-ES, the usual "
         "baseline (pip install 'sim2real[cma]'), from the same start, sigma0 a quarter of "
         "each bound's width, phases wrapped. With cma, --iterations counts generations of "

@@ -93,7 +93,27 @@ def test_anneal_optimizer_adaptive_records_it(tmp_path) -> None:
     provenance = json.loads((out / "policy.json").read_text())["provenance"]
     assert provenance["optimizer"] == "adaptive"
     assert provenance["adaptation"]["target"] == StepAdaptation().target
-    assert main([*args, "--chains", "2", "--out", str(tmp_path / "never")]) == 2
+    chained = tmp_path / "chains"
+    assert (
+        main(
+            [
+                *args,
+                "--chains",
+                "2",
+                "--episode-seconds",
+                "0.5",
+                "--threads",
+                "1",
+                "--quiet",
+                "--out",
+                str(chained),
+            ]
+        )
+        == 0
+    )
+    assert (
+        json.loads((chained / "policy.json").read_text())["provenance"]["optimizer"] == "adaptive"
+    )
 
 
 def test_chains_that_adapt_their_steps_restore_and_continue_the_same_run() -> None:
