@@ -37,13 +37,12 @@ import numpy as np
 from sim2real.sim.servo import ServoDeviation, ServoUncertainty
 from sim2real.sysid.refine import (
     BOUND,
-    FD_STEPS,
     SCALE_KEYS,
     _deviation,
     _errors,
     _lm,
     _ssr,
-    _step,
+    lm_points,
 )
 from sim2real.sysid.replay import Replay
 
@@ -124,7 +123,12 @@ def friction_profile(
     friction = np.exp(np.linspace(-math.log(BOUND), math.log(BOUND), PROFILE_POINTS))
     thetas = np.repeat(base[None], PROFILE_POINTS, axis=0)
     thetas[:, _FRICTION] = np.log(friction)
-    ssr, used = _refit_held_friction(replay, thetas, latency, iterations)
+    points = list(thetas)
+    ssr, used = lm_points(replay, points, [latency] * PROFILE_POINTS, iterations, _FREE)
+    thetas = np.stack(points)
+    if iterations == 0:
+        ssr = np.array([_ssr(r) for r in _errors(replay, [_deviation(t, latency) for t in thetas])])
+        used += PROFILE_POINTS
     best = int(np.argmin(ssr))
     polished = {latency: thetas[best].copy()}
     used += _lm(replay, polished, [latency], iterations)
@@ -141,64 +145,3 @@ def friction_profile(
         consistent=ssr <= (1.0 + PROFILE_TOLERANCE) * ssr.min(),
         evaluations=used,
     )
-
-
-def _refit_held_friction(
-    replay: Replay, thetas: np.ndarray, latency: float, iterations: int
-) -> tuple[np.ndarray, int]:
-    """LM on kp, kv and damping at every row of ``thetas`` (ln-scales; friction held),
-    in place, all rows' replays batched; (final SSR per row, replays used)."""
-    n = len(thetas)
-    lambdas = np.full(n, 1e-2)
-    factors = (0.1, 1.0, 10.0)
-    used = 0
-    ssr = np.full(n, math.inf)
-    for _ in range(iterations):
-        residuals, jacobians = _held_jacobians(replay, thetas, latency)
-        used += n * (1 + 2 * len(_FREE))
-        trials = []
-        for i in range(n):
-            ssr[i] = _ssr(residuals[i])
-            for factor in factors:
-                trial = thetas[i].copy()
-                trial[list(_FREE)] += _step(jacobians[i], residuals[i], lambdas[i] * factor)
-                trials.append(np.clip(trial, -math.log(BOUND), math.log(BOUND)))
-        e = _errors(replay, [_deviation(t, latency) for t in trials])
-        used += len(trials)
-        for i in range(n):
-            tried = [_ssr(row) for row in e[3 * i : 3 * i + 3]]
-            k = int(np.argmin(tried))
-            if tried[k] < ssr[i]:
-                thetas[i], ssr[i] = trials[3 * i + k], tried[k]
-                lambdas[i] = max(lambdas[i] * factors[k] / 3.0, 1e-6)
-            else:
-                lambdas[i] *= 30.0
-    if iterations == 0:
-        ssr = np.array([_ssr(r) for r in _errors(replay, [_deviation(t, latency) for t in thetas])])
-        used += n
-    return ssr, used
-
-
-def _held_jacobians(
-    replay: Replay, thetas: np.ndarray, latency: float
-) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Residuals and (V*J, 3) Jacobians in kp, kv and damping at each row of ``thetas``."""
-    per_point = 1 + 2 * len(_FREE)
-    devs = []
-    for theta in thetas:
-        devs.append(_deviation(theta, latency))
-        for index in _FREE:
-            step = np.zeros_like(theta)
-            step[index] = FD_STEPS[index]
-            devs += [_deviation(theta + step, latency), _deviation(theta - step, latency)]
-    e = _errors(replay, devs)
-    residuals, jacobians = [], []
-    for i in range(len(thetas)):
-        block = e[i * per_point : (i + 1) * per_point]
-        columns = [
-            (block[1 + 2 * c] - block[2 + 2 * c]) / (2 * FD_STEPS[index])
-            for c, index in enumerate(_FREE)
-        ]
-        residuals.append(block[0])
-        jacobians.append(np.stack(columns, axis=1))
-    return residuals, jacobians

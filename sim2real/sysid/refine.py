@@ -48,6 +48,10 @@ COVERAGE = 3.0
 FD_STEPS = np.array([0.03, 0.03, 0.03, 0.15])
 #: replays per Jacobian: the point and two per ln-scale
 JACOBIAN_REPLAYS = 1 + 2 * len(SCALE_KEYS)
+#: every ln-scale free (the Jacobian's and the refinement's default)
+ALL_SCALES = tuple(range(len(SCALE_KEYS)))
+#: the Levenberg–Marquardt damping tried at each step, times the point's present one
+LM_FACTORS = (0.1, 1.0, 10.0)
 #: the ln-scales stay within ±ln(this) of the nominal model
 BOUND = 4.0
 
@@ -78,20 +82,26 @@ def _errors(replay: Replay, deviations: Sequence[ServoDeviation]) -> np.ndarray:
 
 
 def _jacobians(
-    replay: Replay, points: Sequence[tuple[np.ndarray, float]]
+    replay: Replay,
+    points: Sequence[tuple[np.ndarray, float]],
+    free: Sequence[int] = ALL_SCALES,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(residuals, Jacobian (V*J, 4)) at each (theta, latency), all replays batched."""
+    """(residuals, Jacobian (V*J, len(free))) at each (theta, latency), in the ln-scales
+    ``free`` (indices into SCALE_KEYS; the others held), all replays batched."""
     eye = np.diag(FD_STEPS)
+    per_point = 1 + 2 * len(free)
     devs = []
     for theta, latency in points:
         devs.append(_deviation(theta, latency))
-        for k in range(len(SCALE_KEYS)):
+        for k in free:
             devs += [_deviation(theta + eye[k], latency), _deviation(theta - eye[k], latency)]
     e = _errors(replay, devs)
     out = []
     for i in range(len(points)):
-        block = e[i * JACOBIAN_REPLAYS : (i + 1) * JACOBIAN_REPLAYS]
-        columns = [(block[1 + 2 * k] - block[2 + 2 * k]) / (2 * FD_STEPS[k]) for k in range(4)]
+        block = e[i * per_point : (i + 1) * per_point]
+        columns = [
+            (block[1 + 2 * c] - block[2 + 2 * c]) / (2 * FD_STEPS[k]) for c, k in enumerate(free)
+        ]
         out.append((block[0], np.stack(columns, axis=1)))
     return out
 
@@ -108,31 +118,50 @@ def _ssr(r: np.ndarray) -> float:
     return out if math.isfinite(out) else math.inf
 
 
+def lm_points(
+    replay: Replay,
+    thetas: list[np.ndarray],
+    latencies: Sequence[float],
+    iterations: int,
+    free: Sequence[int] = ALL_SCALES,
+) -> tuple[np.ndarray, int]:
+    """Levenberg–Marquardt on each point (``thetas[i]``, ln-scales, at ``latencies[i]``),
+    in the ln-scales ``free`` (the others held), the list updated in place, every point's
+    replays batched; (each point's SSR after its last step, inf with no step; replays)."""
+    n, columns = len(thetas), list(free)
+    lambdas = np.full(n, 1e-2)
+    ssr = np.full(n, math.inf)
+    used = 0
+    for _ in range(iterations):
+        at = _jacobians(replay, list(zip(thetas, latencies, strict=True)), free)
+        trials = []
+        for i, (r, jac) in enumerate(at):
+            ssr[i] = _ssr(r)
+            for factor in LM_FACTORS:
+                trial = thetas[i].copy()
+                trial[columns] += _step(jac, r, lambdas[i] * factor)
+                trials.append(np.clip(trial, -math.log(BOUND), math.log(BOUND)))
+        owners = [lat for lat in latencies for _ in LM_FACTORS]
+        e = _errors(replay, [_deviation(t, lat) for t, lat in zip(trials, owners, strict=True)])
+        used += n * (1 + 2 * len(free)) + len(trials)
+        for i in range(n):
+            tried = [_ssr(row) for row in e[3 * i : 3 * i + 3]]  # the trials of this point
+            k = int(np.argmin(tried))
+            if tried[k] < ssr[i]:
+                thetas[i], ssr[i] = trials[3 * i + k], tried[k]
+                lambdas[i] = max(lambdas[i] * LM_FACTORS[k] / 3.0, 1e-6)
+            else:
+                lambdas[i] *= 30.0
+    return ssr, used
+
+
 def _lm(
     replay: Replay, thetas: dict[float, np.ndarray], latencies: list[float], iterations: int
 ) -> int:
-    """Levenberg–Marquardt on ``thetas`` (ln-scales per latency), in place; replays used."""
-    lambdas = dict.fromkeys(latencies, 1e-2)
-    factors = (0.1, 1.0, 10.0)
-    used = 0
-    for _ in range(iterations):
-        at = _jacobians(replay, [(thetas[lat], lat) for lat in latencies])
-        trials = []
-        for lat, (r, jac) in zip(latencies, at, strict=True):
-            for factor in factors:
-                trial = thetas[lat] + _step(jac, r, lambdas[lat] * factor)
-                trials.append(np.clip(trial, -math.log(BOUND), math.log(BOUND)))
-        owners = [lat for lat in latencies for _ in factors]
-        e = _errors(replay, [_deviation(t, lat) for t, lat in zip(trials, owners, strict=True)])
-        used += len(latencies) * JACOBIAN_REPLAYS + len(trials)
-        for i, (lat, (r, _)) in enumerate(zip(latencies, at, strict=True)):
-            ssr = [_ssr(row) for row in e[3 * i : 3 * i + 3]]  # the trials of this latency
-            k = int(np.argmin(ssr))
-            if ssr[k] < _ssr(r):
-                thetas[lat] = trials[3 * i + k]
-                lambdas[lat] = max(lambdas[lat] * factors[k] / 3.0, 1e-6)
-            else:
-                lambdas[lat] *= 30.0
+    """``lm_points`` on ``thetas`` (ln-scales per latency), in place; replays used."""
+    points = [thetas[lat] for lat in latencies]
+    _, used = lm_points(replay, points, latencies, iterations)
+    thetas.update(zip(latencies, points, strict=True))
     return used
 
 
