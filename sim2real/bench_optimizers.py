@@ -86,30 +86,20 @@ def _start(character: Character, seed: int) -> np.ndarray:
     return character.controller.initial_params(np.random.default_rng([seed, 0]))
 
 
-def one_chain(look_ahead: int) -> Variant:
+def one_chain(look_ahead: int, adaptation: StepAdaptation | None = None) -> Variant:
     """The single chain, ``look_ahead`` candidates at once, its schedule ending at the
-    budget (budget - 1 iterations: the start takes one evaluation)."""
-
-    def build(character: Character, seed: int, budget: int) -> Built:
-        iterations = max(1, budget - 1)
-        schedule = schedule_of_length(_task_schedule(character), iterations)
-        space, step_k = character.controller.space, step_constants(character)
-        annealer = Annealer(space, step_k, schedule, seed, _start(character, seed), iterations)
-        return Built(annealer, look_ahead)
-
-    return build
-
-
-def adaptive_chain(adaptation: StepAdaptation) -> Variant:
-    """The single chain with step factors per group (optim/adaptive.py), no look-ahead,
-    its schedule ending at the budget."""
+    budget (budget - 1 iterations: the start takes one evaluation); with ``adaptation``,
+    its steps adapt per group (optim/adaptive.py)."""
 
     def build(character: Character, seed: int, budget: int) -> Built:
         iterations = max(1, budget - 1)
         schedule = schedule_of_length(_task_schedule(character), iterations)
         space, step_k = character.controller.space, step_constants(character)
         x0 = _start(character, seed)
-        return Built(AdaptiveAnnealer(space, step_k, schedule, seed, x0, iterations, adaptation), 1)
+        if adaptation is None:
+            return Built(Annealer(space, step_k, schedule, seed, x0, iterations), look_ahead)
+        chain = AdaptiveAnnealer(space, step_k, schedule, seed, x0, iterations, adaptation)
+        return Built(chain, look_ahead)
 
     return build
 
@@ -152,8 +142,8 @@ OPTIMIZERS: dict[str, Variant] = {
     "chains8": chains(8),
     "cma": cma(16),
     "cma-sigma0.1": cma(16, 0.1),
-    "adaptive": adaptive_chain(StepAdaptation()),
-    "adaptive-0.4": adaptive_chain(StepAdaptation(target=0.4)),
+    "adaptive": one_chain(1, StepAdaptation()),
+    "adaptive-0.4": one_chain(1, StepAdaptation(target=0.4)),
     "chains8-adaptive": chains(8, adaptation=StepAdaptation()),
 }
 
