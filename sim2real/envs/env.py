@@ -34,7 +34,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sim2real.envs.episodes import BatchEpisodes
-from sim2real.envs.setup import ServoParams, build_character, reset_options
+from sim2real.envs.setup import ServoParams, build_character, start_episodes
 
 
 class Sim2RealEnv(gym.Env):
@@ -87,11 +87,7 @@ class Sim2RealEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        noise, start = reset_options(self.character, options, self.np_random, 1)
-        copies = None
-        if self.variants is not None:
-            copies = self.np_random.integers(0, self.variants.copies, 1)
-        obs = self.episodes.reset(self._ids, noise, start, copies)[0]
+        obs = start_episodes(self.episodes, self.variants, self._ids, options, self.np_random)[0]
         return obs, {"copy": int(self.episodes.copy[0])}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim2real.envs.episodes import BatchEpisodes
 from sim2real.errors import ConfigError
 from sim2real.sim.character import Character, load_character
 from sim2real.sim.evaluate import trial_start
@@ -86,3 +87,18 @@ def reset_options(
         *(np.concatenate([getattr(s[1], key) for s in starts]) for key in ("yaw", "roll", "speed"))
     )
     return noise, offsets
+
+
+def start_episodes(
+    episodes: BatchEpisodes,
+    variants: Variants | None,
+    ids: np.ndarray,
+    options: dict | None,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Reset simulations ``ids`` of ``episodes``: starts from ``reset_options``, then, with
+    ``variants``, a ``[randomize]`` copy each, both drawn from ``rng`` in that order; their
+    (len(ids), n_obs) observations."""
+    noise, start = reset_options(episodes.character, options, rng, len(ids))
+    copies = None if variants is None else rng.integers(0, variants.copies, len(ids))
+    return episodes.reset(ids, noise, start, copies)

@@ -22,7 +22,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sim2real.envs.episodes import BatchEpisodes
-from sim2real.envs.setup import ServoParams, build_character, reset_options
+from sim2real.envs.setup import ServoParams, build_character, start_episodes
 
 
 class Sim2RealVectorEnv(VectorEnv):
@@ -65,11 +65,7 @@ class Sim2RealVectorEnv(VectorEnv):
         self._all = np.arange(num_envs)
 
     def _reset_ids(self, ids: np.ndarray, options: dict[str, Any] | None) -> np.ndarray:
-        noise, start = reset_options(self.character, options, self.np_random, len(ids))
-        copies = None
-        if self.variants is not None:
-            copies = self.np_random.integers(0, self.variants.copies, len(ids))
-        return self.episodes.reset(ids, noise, start, copies)
+        return start_episodes(self.episodes, self.variants, ids, options, self.np_random)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
