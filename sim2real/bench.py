@@ -30,22 +30,9 @@ from typing import Any
 import numpy as np
 from mujoco import batch as mj_batch
 
-from sim2real.characters import available_characters, character_dir
-from sim2real.errors import Sim2RealError
-from sim2real.policy.policy_file import load_policy
-from sim2real.sim.character import Character, load_character, make_runner, policy_params
-
-
-def bench_params(character: Character) -> tuple[np.ndarray, str]:
-    """The shipped policy's parameters (or the controller's initial ones), and which."""
-    shipped = character_dir(character.name) / "policy.json"
-    if shipped.is_file():
-        try:
-            return policy_params(character, load_policy(shipped), shipped), "shipped policy"
-        except Sim2RealError:
-            pass
-    return character.controller.initial_params(np.random.default_rng(0)), "initial parameters"
-
+from sim2real.characters import available_characters
+from sim2real.sim.character import Character, load_character
+from sim2real.sim.timing import bench_params, timed_eval
 
 #: each throughput is the best of this many timed runs: the shared machines pause
 #: processes for tens of milliseconds now and then, which only ever slows a run down
@@ -78,16 +65,8 @@ def eval_steps_per_s(
 ) -> float:
     """Physics steps per second of sim2real's episodes, controller in the loop (best of
     repeats), counting the steps actually simulated."""
-    runner = make_runner(character, nsim, threads)
-    batch_params = np.repeat(params[None], nsim, axis=0)
-    runner.run(batch_params, min(seconds, 0.2))  # warm-up: first-touch allocations
-    best = 0.0
-    for _ in range(repeats):
-        started = time.perf_counter()
-        episodes = runner.run(batch_params, seconds)
-        wall = time.perf_counter() - started
-        best = max(best, float(episodes.steps.sum()) * character.config.n_substeps / wall)
-    return best
+    run = timed_eval(character, params, nsim, threads, seconds)
+    return max(run() for _ in range(repeats))
 
 
 def anneal_iterations_per_s(name: str, iterations: int, seconds: float, threads: int) -> float:

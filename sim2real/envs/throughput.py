@@ -7,8 +7,8 @@ prints, per character, on the same ``nsim`` and threads (best of bench.py's REPE
   normalized to actions; the FDC's computed up front, as ``EpisodeRunner`` does), physics
   steps per second (an episode that ended goes on after its autoreset);
 - ``eval_steps_per_s``: ``EpisodeRunner``'s, measured as ``sim2real bench`` measures its
-  eval figure (bench.py ``eval_steps_per_s``: the shipped policy in the loop, open loop for
-  the FDC; bench is floor 10, so its few lines are repeated here rather than imported);
+  eval figure (sim/timing.py ``timed_eval``, which bench.py's ``eval_steps_per_s`` calls:
+  the shipped policy in the loop, open loop for the FDC);
 - ``ratio``: env over eval.
 """
 
@@ -22,39 +22,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sim2real.characters import character_dir
 from sim2real.envs.vector import Sim2RealVectorEnv
-from sim2real.policy.policy_file import load_policy
-from sim2real.sim.character import Character, load_character, make_runner, policy_params
+from sim2real.sim.character import Character, load_character
+from sim2real.sim.timing import bench_params, timed_eval
 
 #: each figure is the best of this many timed runs (bench.py takes 5), the env's and the
 #: runner's taken in turns: the shared machines pause processes for tens of milliseconds
 #: now and then, which only ever slows a run down, and turns spread that over both
 REPEATS = 7
-
-
-def shipped_params(character: Character) -> np.ndarray:
-    """The shipped policy's parameters (every bundled character ships one)."""
-    path = character_dir(character.config.folder) / "policy.json"
-    return policy_params(character, load_policy(path), path)
-
-
-def eval_episode(
-    character: Character, params: np.ndarray, nsim: int, threads: int, seconds: float
-) -> Callable[[], float]:
-    """One timed ``EpisodeRunner`` batch, as bench.py's ``eval_steps_per_s`` times it:
-    returns its physics steps per second (the steps actually simulated)."""
-    runner = make_runner(character, nsim, threads)
-    batch_params = np.repeat(params[None], nsim, axis=0)
-    runner.run(batch_params, min(seconds, 0.2))  # warm-up: first-touch allocations
-
-    def run() -> float:
-        started = time.perf_counter()
-        episodes = runner.run(batch_params, seconds)
-        wall = time.perf_counter() - started
-        return float(episodes.steps.sum()) * character.config.n_substeps / wall
-
-    return run
 
 
 def env_episode(
@@ -92,9 +67,9 @@ def env_episode(
 def compare(name: str, nsim: int, threads: int, seconds: float) -> dict[str, float | str]:
     """Both figures of one character, best of REPEATS each, taken in turns."""
     character = load_character(name)
-    params = shipped_params(character)
+    params, _ = bench_params(character)
     env = env_episode(character, params, nsim, threads, seconds)
-    evaluation = eval_episode(character, params, nsim, threads, seconds)
+    evaluation = timed_eval(character, params, nsim, threads, seconds)
     best_env = best_eval = 0.0
     for _ in range(REPEATS):
         best_env, best_eval = max(best_env, env()), max(best_eval, evaluation())
