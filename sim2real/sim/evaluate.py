@@ -181,13 +181,8 @@ def evaluate_policy(
     if str(source).endswith(".onnx"):
         policy: PolicyFile | OnnxPolicy | None = OnnxPolicy(Path(source))
         name: str | Path = policy.character
-        flat = onnx_character(policy, "flat", 0)
-        params = np.zeros(0)
     elif passive and not str(source).endswith(".json"):
-        name = character_dir(source)
-        policy = None
-        params = np.zeros(0)
-        flat = load_character(name, "flat", 0)
+        name, policy = character_dir(source), None
     else:
         if not Path(source).is_file() and not str(source).endswith(".json"):
             raise ConfigError(
@@ -195,10 +190,12 @@ def evaluate_policy(
                 f"models/{source}/policy.json), or add --passive to run {source}'s passive "
                 "baseline"
             )
-        json_policy = load_policy(Path(source))
-        policy, name = json_policy, json_policy.character
-        flat = load_policy_character(json_policy, "flat", 0)
-        params = np.zeros(0) if passive else policy_params(flat, json_policy, source)
+        policy = load_policy(Path(source))
+        name = policy.character
+    flat = _load(name, policy, "flat", 0)
+    params = np.zeros(0)
+    if isinstance(policy, PolicyFile) and not passive:
+        params = policy_params(flat, policy, source)
     seconds = seconds or flat.config.episode_seconds
     noise = np.stack([trial_noise(flat, seed, i) for i in range(trials)])
     starts = start_offsets(flat, trials, seed)
