@@ -133,6 +133,38 @@ def make_policy(character: Character, params: np.ndarray, provenance: dict[str, 
     )
 
 
+def check_policy_model(
+    character: Character,
+    where: str,
+    model_sha256: str,
+    joint_names: tuple[str, ...],
+    control_dt: float,
+) -> None:
+    """Refuse a policy (a policy file, an ONNX file's metadata) made for another version
+    of ``character``'s model, other joints or another control period [s]; ``where``
+    prefixes the message (the file).
+
+    Raises:
+        PolicyMismatchError: naming what differs.
+    """
+    if model_sha256 != character.model_sha256:
+        raise PolicyMismatchError(
+            f"{where} the policy was made for another version of "
+            f"{character.config.model_file} (model_sha256 {model_sha256[:12]}..., "
+            f"this model is {character.model_sha256[:12]}...). Anneal a new policy for this "
+            "model, or check out the model the policy was made for."
+        )
+    if joint_names != character.scene.joint_names:
+        raise PolicyMismatchError(
+            f"{where} its joints {', '.join(joint_names)} differ from "
+            f"{character.name}'s: {', '.join(character.scene.joint_names)}"
+        )
+    if abs(control_dt - character.config.control_dt) > 1e-12:
+        raise PolicyMismatchError(
+            f"{where} control_dt {control_dt} s; the task uses {character.config.control_dt} s"
+        )
+
+
 def load_policy_character(
     policy: PolicyFile,
     terrain: str = "flat",
@@ -168,15 +200,9 @@ def policy_params(
         raise PolicyMismatchError(
             f"{where} the policy is for character {policy.character!r}, not {character.name!r}"
         )
-    if policy.model_sha256 != character.model_sha256:
-        raise PolicyMismatchError(
-            f"{where} the policy was made for another version of "
-            f"{character.config.model_file} (model_sha256 {policy.model_sha256[:12]}..., "
-            f"this model is {character.model_sha256[:12]}...). Anneal a new policy for this "
-            "model, or check out the model the policy was made for."
-        )
-    if tuple(policy.joint_names) != character.scene.joint_names:
-        raise PolicyMismatchError(f"{where} the policy's joint_names differ from the model's")
+    check_policy_model(
+        character, where, policy.model_sha256, tuple(policy.joint_names), policy.control_dt
+    )
     if policy.controller_type != character.controller.type_name:
         raise PolicyMismatchError(
             f"{where} controller type {policy.controller_type!r}; the task uses "
@@ -193,11 +219,6 @@ def policy_params(
         theirs = {k: expected.get(k) for k in keys}
         raise PolicyMismatchError(
             f"{where} controller hyper-parameters {ours} differ from the task's {theirs}"
-        )
-    if abs(policy.control_dt - character.config.control_dt) > 1e-12:
-        raise PolicyMismatchError(
-            f"{where} control_dt {policy.control_dt} s; the task uses "
-            f"{character.config.control_dt} s"
         )
     try:
         return character.controller.params_from_json(policy.params)

@@ -14,10 +14,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from sim2real.errors import PolicyMismatchError
 from sim2real.optim import ParameterSpace
 from sim2real.policy.onnx_policy import OnnxPolicy
-from sim2real.sim.character import Character, load_character
+from sim2real.sim.character import Character, check_policy_model, load_character
 from sim2real.sim.observations import ObservingTask
 
 
@@ -29,24 +28,13 @@ def onnx_character(policy: OnnxPolicy, terrain: str = "flat", seed: int = 0) -> 
             period than the character's.
     """
     character = load_character(policy.character, terrain, seed)
-    where = f"{policy.path}:"
-    if policy.metadata.get("model_sha256") != character.model_sha256:
-        raise PolicyMismatchError(
-            f"{where} the policy was made for another version of "
-            f"{character.config.model_file} (model_sha256 "
-            f"{policy.metadata.get('model_sha256', '')[:12]}..., this model is "
-            f"{character.model_sha256[:12]}...)"
-        )
-    if policy.joint_names != character.scene.joint_names:
-        raise PolicyMismatchError(
-            f"{where} its joints {', '.join(policy.joint_names)} differ from "
-            f"{character.name}'s: {', '.join(character.scene.joint_names)}"
-        )
-    if abs(policy.control_dt - character.config.control_dt) > 1e-12:
-        raise PolicyMismatchError(
-            f"{where} control_dt {policy.control_dt} s; the task uses "
-            f"{character.config.control_dt} s"
-        )
+    check_policy_model(
+        character,
+        f"{policy.path}:",
+        policy.metadata.get("model_sha256", ""),
+        policy.joint_names,
+        policy.control_dt,
+    )
     return replace(character, task=ObservingTask(character, policy.observation_names))
 
 
