@@ -95,7 +95,8 @@ def run_export(args: argparse.Namespace) -> int:
     from sim2real.sim.character import load_policy_character, policy_params
 
     policy = load_policy(args.policy)
-    policy_params(load_policy_character(policy), policy, args.policy)  # the right model?
+    character = load_policy_character(policy, source=args.policy)
+    policy_params(character, policy, args.policy)  # the right model?
     out, error = export_policy(args.policy, args.out, force=args.force)
     print(
         f"wrote {out} ({policy.controller_type}, {len(policy.joint_names)} joints, "

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from sim2real import __version__
-from sim2real.characters import character_dir
+from sim2real.characters import character_dir, models_root
 from sim2real.config import TaskConfig, load_task
 from sim2real.controllers.base import Controller
 from sim2real.controllers.registry import controller_config, make_controller, policy_settings
@@ -120,6 +120,9 @@ def make_runner(
 def make_policy(character: Character, params: np.ndarray, provenance: dict[str, Any]) -> PolicyFile:
     """The policy file for ``params`` of ``character``'s controller."""
     provenance = {**provenance, "package_version": __version__}
+    folder = character.config.path.parent.resolve()
+    if folder.parent != models_root().resolve():  # not bundled: where to find it again
+        provenance["model_dir"] = str(folder)
     return PolicyFile(
         character=character.name,
         model_file=character.config.model_file.name,
@@ -170,12 +173,41 @@ def load_policy_character(
     terrain: str = "flat",
     seed: int = 0,
     servo: ServoDeviation | None = None,
+    *,
+    source: Path | str | None = None,
 ) -> Character:
     """The character ``policy`` runs on: its task.toml, with the controller settings a
     policy may hold for itself (``ControllerType.policy_settable``: an FDC policy whose
-    frequency was annealed) taken from the policy."""
+    frequency was annealed) taken from the policy. ``source``: the policy's file, named
+    in errors."""
     overrides = policy_settings(policy.controller_type, policy.hyperparameters)
-    return load_character(policy.character, terrain, seed, servo, controller_overrides=overrides)
+    folder = policy_character_dir(policy, source)
+    return load_character(folder, terrain, seed, servo, controller_overrides=overrides)
+
+
+def policy_character_dir(policy: PolicyFile, source: Path | str | None = None) -> Path:
+    """The model folder of ``policy``'s character: a bundled one or ``./<character>``
+    (``character_dir``), else the folder its provenance recorded when it was annealed
+    on a model folder outside the bundled ones (``model_dir``, an absolute path).
+
+    Raises:
+        ConfigError: neither is there; the message says where it was annealed from and
+            what to do.
+    """
+    name = policy.character
+    local = Path(name)
+    if (models_root() / name / "task.toml").is_file() or (local / "task.toml").is_file():
+        return character_dir(name)
+    recorded = policy.provenance.get("model_dir")
+    if isinstance(recorded, str) and (Path(recorded) / "task.toml").is_file():
+        return Path(recorded)
+    where = f"{source}: " if source is not None else ""
+    was = f" (it was annealed on {recorded}, which is gone)" if isinstance(recorded, str) else ""
+    raise ConfigError(
+        f"{where}the policy is for character {name!r}, which is neither bundled nor a model "
+        f"folder ./{name}{was}; run the command from the folder that holds {name}/, or "
+        f"copy the model folder there"
+    )
 
 
 def policy_params(

@@ -142,14 +142,19 @@ def trial_start(character: Character, seed: int, i: int) -> tuple[np.ndarray, St
 
 
 def _load(
-    name: str | Path, policy: PolicyFile | OnnxPolicy | None, terrain: str, seed: int
+    name: str | Path,
+    policy: PolicyFile | OnnxPolicy | None,
+    terrain: str,
+    seed: int,
+    source: Path | str | None = None,
 ) -> Character:
-    """The character ``policy`` runs on (with its own controller settings), or ``name``'s."""
+    """The character ``policy`` runs on (with its own controller settings), or ``name``'s;
+    ``source``, the policy's file, is named in errors."""
     if policy is None:
         return load_character(name, terrain, seed)
     if isinstance(policy, OnnxPolicy):
         return onnx_character(policy, terrain, seed)
-    return load_policy_character(policy, terrain, seed)
+    return load_policy_character(policy, terrain, seed, source=source)
 
 
 def _passive_controller(character: Character) -> HoldController:
@@ -192,7 +197,7 @@ def evaluate_policy(
             )
         policy = load_policy(Path(source))
         name = policy.character
-    flat = _load(name, policy, "flat", 0)
+    flat = _load(name, policy, "flat", 0, source)
     params = np.zeros(0)
     if isinstance(policy, PolicyFile) and not passive:
         params = policy_params(flat, policy, source)

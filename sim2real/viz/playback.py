@@ -47,7 +47,9 @@ class Playback:
     def load(self, terrain: str, seed: int) -> None:
         """(Re)build the scene on ``terrain`` laid out from ``seed``, at the home keyframe."""
         self.terrain, self.seed = terrain, seed
-        self.character: Character = load_policy_character(self.policy, terrain, seed)
+        self.character: Character = load_policy_character(
+            self.policy, terrain, seed, source=self.policy_path
+        )
         self.params = policy_params(self.character, self.policy, self.policy_path)
         self.model = self.character.scene.model
         self.data = mujoco.MjData(self.model)
