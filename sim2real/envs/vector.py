@@ -73,7 +73,7 @@ class Sim2RealVectorEnv(VectorEnv):
         super().reset(seed=seed)
         obs = self._reset_ids(self._all, options)
         self._ended[:] = False
-        return obs, {"copy": self.episodes.copy.copy()}
+        return obs, _with_masks({"copy": self.episodes.copy.copy()}, self.num_envs)
 
     def step(
         self, actions: np.ndarray
@@ -88,4 +88,11 @@ class Sim2RealVectorEnv(VectorEnv):
             terminated[ended] = truncated[ended] = False
         self._ended = terminated | truncated
         info = {"fitness": result.score, "diverged": result.diverged}
-        return obs, reward, terminated, truncated, info
+        return obs, reward, terminated, truncated, _with_masks(info, self.num_envs)
+
+
+def _with_masks(info: dict[str, np.ndarray], num_envs: int) -> dict[str, np.ndarray]:
+    """Gymnasium's vector info: each key's values and, as ``_key``, which sub-environments
+    have one (all of them: every step reports every key)."""
+    masks = {f"_{key}": np.ones(num_envs, dtype=bool) for key in info}
+    return {**info, **masks}

@@ -23,8 +23,10 @@ def test_make_vec_shapes_and_next_step_autoreset() -> None:
     assert obs.shape == (3, 32)
     zero = np.zeros((3, 16))
     for step in range(5):  # 0.1 s at 50 Hz: truncated at the fifth step
-        obs, reward, terminated, truncated, _ = vec.step(zero)
+        obs, reward, terminated, truncated, info = vec.step(zero)
         assert reward.shape == terminated.shape == truncated.shape == (3,)
+        for key in ("fitness", "diverged"):  # Gymnasium's vector info: values and masks
+            assert info[key].shape == (3,) and info[f"_{key}"].tolist() == [True] * 3
         assert not terminated.any() and truncated.all() == (step == 4)
     obs, reward, terminated, truncated, _ = vec.step(zero)  # the autoreset step
     assert np.all(reward == 0.0) and not terminated.any() and not truncated.any()
