@@ -195,9 +195,11 @@ def bench_optimizers(
     """(the report ``--json`` prints, the traces the plot draws).
 
     The report: ``{"results": {NAME: {"best": [per seed], "mean": M, "episodes": [per
-    seed], "seconds": [per seed]}}}``, best training fitness and wall seconds. A stop
-    request (``should_stop``) ends the run in flight after its batch and reports the runs
-    done so far (the cut one included, with its episodes).
+    seed], "seconds": [per seed]}}}``, best training fitness and wall seconds. The runs
+    go seed by seed (seed 1 of every optimizer, then seed 2, ...), so that a change of
+    load on a shared machine falls on every optimizer alike. A stop request
+    (``should_stop``) ends the run in flight after its batch and reports the runs done so
+    far (the cut one included, with its episodes).
     """
     names = list(OPTIMIZERS) if names is None else names
     unknown = [name for name in names if name not in OPTIMIZERS]
@@ -213,11 +215,9 @@ def bench_optimizers(
             f"--episodes {episodes}: each {loaded.name} candidate rides {per_candidate} "
             f"episodes; give at least {2 * per_candidate}"
         )
-    results: dict[str, Any] = {}
-    traces: dict[str, list[RunTrace]] = {}
-    for name in names:
-        runs: list[RunTrace] = []
-        for seed in seeds:
+    traces: dict[str, list[RunTrace]] = {name: [] for name in names}
+    for seed in seeds:  # interleaved: a change of load falls on every optimizer alike
+        for name in names:
             if should_stop():
                 break
             progress(f"{name} seed {seed}: running ({episodes} episodes)...")
@@ -228,22 +228,25 @@ def bench_optimizers(
                 trace = run_one(built, engine, budget, per_candidate, should_stop)
             finally:
                 engine.close()
-            runs.append(trace)
+            traces[name].append(trace)
             progress(
                 f"{name} seed {seed}: best {trace.best[-1]:.4f} after {trace.episodes[-1]} "
                 f"episodes, {trace.seconds:.1f} s"
             )
-        if runs:
-            traces[name] = runs
-            best = [run.best[-1] for run in runs]
-            results[name] = {
-                "best": best,
-                "mean": float(np.mean(best)),
-                "episodes": [run.episodes[-1] for run in runs],
-                "seconds": [round(run.seconds, 2) for run in runs],
-            }
+            if should_stop():
+                break
         if should_stop():
             break
+    traces = {name: runs for name, runs in traces.items() if runs}
+    results: dict[str, Any] = {}
+    for name, runs in traces.items():
+        best = [run.best[-1] for run in runs]
+        results[name] = {
+            "best": best,
+            "mean": float(np.mean(best)),
+            "episodes": [run.episodes[-1] for run in runs],
+            "seconds": [round(run.seconds, 2) for run in runs],
+        }
     return {"results": results}, traces
 
 
