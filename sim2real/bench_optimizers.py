@@ -145,6 +145,8 @@ OPTIMIZERS: dict[str, Variant] = {
     "adaptive": one_chain(1, StepAdaptation()),
     "adaptive-0.4": one_chain(1, StepAdaptation(target=0.4)),
     "chains8-adaptive": chains(8, adaptation=StepAdaptation()),
+    "adaptive-floor1": one_chain(1, StepAdaptation(min_factor=1.0)),
+    "chains8-adaptive-floor1": chains(8, adaptation=StepAdaptation(min_factor=1.0)),
 }
 
 

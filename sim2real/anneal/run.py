@@ -79,15 +79,21 @@ def resume_anneal(
     observer_factory: ObserverFactory = lambda settings: (),
     stop: StopRequest | None = None,
     clock: Callable[[], float] = time.monotonic,
+    threads: int | None = None,
 ) -> RunSummary:
     """Continue the run in ``run_dir`` from its checkpoint (settings come from there).
 
     Args:
         observer_factory: builds the run's observers from the checkpoint's settings.
         stop, clock: as for ``run_anneal``.
+        threads: MuJoCo worker threads from here on (None: the run's own); the results
+            do not depend on it (mujoco.batch is bit-identical at any thread count), so a
+            run may continue on a machine with more cores.
     """
     settings, state, counters = load_checkpoint(run_dir, AnnealSettings)
     settings = replace(settings, out=Path(run_dir))
+    if threads is not None:
+        settings = replace(settings, threads=threads)
     observers = observer_factory(settings)
     return run_anneal(
         settings, progress, observers=observers, resume=(state, counters), stop=stop, clock=clock

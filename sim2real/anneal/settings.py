@@ -95,6 +95,7 @@ class AnnealSettings:
     anneal_frequency: bool = False
     optimizer: str = "anneal"
     popsize: int = 16
+    step_floor: float | None = None
 
 
 OPTIMIZERS = ("anneal", "adaptive", "cma")
@@ -174,7 +175,10 @@ def make_annealer(
     if settings.chains <= 1:
         x0 = controller.initial_params(np.random.default_rng([seed, 0])) if init is None else init
         if settings.optimizer == "adaptive":
-            return AdaptiveAnnealer(space, step_k, schedule, seed, x0, settings.iterations)
+            adaptation = _adaptation(settings)
+            return AdaptiveAnnealer(
+                space, step_k, schedule, seed, x0, settings.iterations, adaptation
+            )
         return Annealer(space, step_k, schedule, seed, x0, settings.iterations)
     rngs = [np.random.default_rng([seed, 0, k]) for k in range(settings.chains)]
     if init is None:
@@ -192,10 +196,21 @@ def make_annealer(
             scheme=settings.scheme,
             exchange_every=settings.exchange_every,
             ladder=settings.ladder,
-            adaptation=StepAdaptation() if settings.optimizer == "adaptive" else None,
+            adaptation=_adaptation(settings) if settings.optimizer == "adaptive" else None,
         )
     except ValueError as exc:
         raise ConfigError(f"--chains/--scheme: {exc}") from exc
+
+
+def _adaptation(settings: AnnealSettings) -> StepAdaptation:
+    """The step adaptation of ``--optimizer adaptive`` (``--step-floor``: its factors'
+    lower bound)."""
+    if settings.step_floor is None:
+        return StepAdaptation()
+    try:
+        return StepAdaptation(min_factor=settings.step_floor)
+    except ValueError as exc:
+        raise ConfigError(f"--step-floor {settings.step_floor}: {exc}") from exc
 
 
 def initial_policy_params(character: Character, init_policy: Path | str) -> np.ndarray:

@@ -43,7 +43,7 @@ def register(sub: SubParsers) -> None:
         default=None,
         metavar="DIR",
         help="continue the run in DIR from its checkpoint (its character and "
-        "settings come from there)",
+        "settings come from there; --threads may change: the results do not depend on it)",
     )
     add_anneal_flags(anneal)
     anneal.set_defaults(run=run_anneal_command)
@@ -142,6 +142,16 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         type=int_at_least(2),
         default=16,
         help="with --optimizer cma: candidates per generation, simulated together (16)",
+    )
+    opt.add_argument(
+        "--step-floor",
+        type=positive_float,
+        default=None,
+        metavar="F",
+        help="with --optimizer adaptive: the smallest factor a group's step may shrink to, "
+        "times the paper's step (default 0.02; 1.0: the steps only grow, never below the "
+        "paper's, which a long run needs: at the full schedule the steps sank to the floor "
+        "and the chain stalled)",
     )
     par = parser.add_argument_group("parallel annealing (the paper's future work)")
     par.add_argument(
@@ -287,8 +297,13 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
             raise ConfigError(
                 f"--resume takes the character and settings from DIR; drop {args.character!r}"
             )
+        given = any(a == "--threads" or a.startswith("--threads=") for a in argv)
         summary = resume_anneal(
-            args.resume, not args.quiet, observer_factory=build_observers, stop=stop
+            args.resume,
+            not args.quiet,
+            observer_factory=build_observers,
+            stop=stop,
+            threads=args.threads if given else None,
         )
         return print_run(summary, stop)
     if args.character is None:
@@ -342,6 +357,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         anneal_frequency=args.anneal_frequency,
         optimizer=args.optimizer,
         popsize=args.popsize,
+        step_floor=args.step_floor,
         command=shlex.join(["sim2real", *argv]),
     )
     return print_run(
@@ -350,7 +366,13 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
 
 
 def _check_optimizer_flags(args: argparse.Namespace) -> None:
-    """--optimizer cma takes none of the annealer's flags; pycma must be installed."""
+    """--optimizer cma takes none of the annealer's flags; pycma must be installed;
+    --step-floor is --optimizer adaptive's."""
+    if args.step_floor is not None and args.optimizer != "adaptive":
+        raise ConfigError(
+            f"--step-floor bounds --optimizer adaptive's step factors; add --optimizer "
+            f"adaptive or drop it (--optimizer is {args.optimizer!r})"
+        )
     if args.optimizer != "cma":
         return
     annealer_only = {

@@ -44,16 +44,16 @@ def _wait_for(proc: subprocess.Popen, ready, what: str) -> None:
 
 
 @pytest.mark.parametrize(
-    ("sig", "status", "chains"),
-    [(signal.SIGINT, 130, []), (signal.SIGTERM, 143, ["--chains", "4"])],
-    ids=["sigint", "sigterm-4-chains"],
+    ("sig", "status", "chains", "threads"),
+    [(signal.SIGINT, 130, [], ["--threads", "2"]), (signal.SIGTERM, 143, ["--chains", "4"], [])],
+    ids=["sigint-resumed-on-2-threads", "sigterm-4-chains"],
 )
 def test_a_signal_saves_the_run_and_resume_ends_it_bit_identical(
-    tmp_path: Path, sig: int, status: int, chains: list[str]
+    tmp_path: Path, sig: int, status: int, chains: list[str], threads: list[str]
 ) -> None:
     stopped, whole = tmp_path / "stopped", tmp_path / "whole"
     args = ["--iterations", "200", *chains]  # the first save would be at 500
-    proc = _start(stopped, *args)
+    proc = _start(stopped, *args, *(["--threads", "1"] if threads else []))
     _wait_for(proc, lambda: _rows(stopped / "anneal.csv") >= 1, "its first iteration")
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)
@@ -63,7 +63,12 @@ def test_a_signal_saves_the_run_and_resume_ends_it_bit_identical(
     assert (stopped / "policy.json").is_file() and (stopped / "checkpoint.json").is_file()
     done = json.loads((stopped / "policy.json").read_text())["provenance"]["iterations_done"]
     assert done < 200
-    assert main(["anneal", "--resume", str(stopped), "--quiet"]) == 0
+    if threads:  # the checkpoint holds the run's own thread count
+        saved = json.loads((stopped / "checkpoint.json").read_text())
+        assert '"threads": 1' in json.dumps(saved)
+    assert main(["anneal", "--resume", str(stopped), "--quiet", *threads]) == 0
+    if threads:  # and went on with the thread count the resume gave
+        assert '"threads": 2' in (stopped / "checkpoint.json").read_text()
     assert main(["anneal", "spider", "--out", str(whole), *RUN, *args]) == 0
     assert (stopped / "anneal.csv").read_bytes() == (whole / "anneal.csv").read_bytes()
     a = json.loads((stopped / "policy.json").read_text())

@@ -135,3 +135,23 @@ def test_chains_that_adapt_their_steps_restore_and_continue_the_same_run() -> No
     second.restore(first.state())
     _drive(second, toy_fitness)
     assert second.fbest == whole.fbest
+
+
+def test_step_floor_keeps_the_steps_at_least_the_papers(tmp_path) -> None:
+    """``anneal --step-floor 1``: factors only grow (recorded in the provenance); the flag
+    without ``--optimizer adaptive`` is a usage error."""
+    import json
+
+    from sim2real.cli import main
+
+    out = tmp_path / "run"
+    run = ["anneal", "spider", "--iterations", "60", "--episode-seconds", "0.3", "--threads", "1"]
+    assert (
+        main([*run, "--quiet", "--out", str(out), "--optimizer", "adaptive", "--step-floor", "1"])
+        == 0
+    )
+    provenance = json.loads((out / "policy.json").read_text())["provenance"]
+    assert provenance["adaptation"]["min_factor"] == 1.0
+    factors = json.loads((out / "checkpoint.json").read_text())["annealer"]["adaptation"]["factors"]
+    assert min(factors) >= 1.0
+    assert main([*run, "--quiet", "--out", str(tmp_path / "plain"), "--step-floor", "1"]) == 2
