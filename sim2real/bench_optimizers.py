@@ -124,13 +124,15 @@ def chains(
     return build
 
 
-def cma(popsize: int = 16, sigma0: float = 0.25) -> Variant:
-    """CMA-ES, as many whole generations as the budget holds after the start's evaluation."""
+def cma(popsize: int = 16, sigma0: float = 0.25, bound_phases: bool = False) -> Variant:
+    """CMA-ES, as many whole generations as the budget holds after the start's evaluation
+    (``bound_phases``: the phases boxed in their range, not wrapped: optim/cmaes.py)."""
 
     def build(character: Character, seed: int, budget: int) -> Built:
         generations = max(1, (budget - 1) // popsize)
         x0, space = _start(character, seed), character.controller.space
-        return Built(CMAES(space, x0, seed, generations, popsize, sigma0), popsize)
+        es = CMAES(space, x0, seed, generations, popsize, sigma0, bound_phases)
+        return Built(es, popsize)
 
     return build
 
@@ -142,6 +144,8 @@ OPTIMIZERS: dict[str, Variant] = {
     "chains8": chains(8),
     "cma": cma(16),
     "cma-sigma0.1": cma(16, 0.1),
+    "cma-bounded-phases": cma(16, 0.25, bound_phases=True),
+    "cma-sigma0.1-bounded-phases": cma(16, 0.1, bound_phases=True),
     "adaptive": one_chain(1, StepAdaptation()),
     "adaptive-0.4": one_chain(1, StepAdaptation(target=0.4)),
     "chains8-adaptive": chains(8, adaptation=StepAdaptation()),

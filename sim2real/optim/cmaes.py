@@ -5,7 +5,8 @@ imported only when a ``CMAES`` is built. The search runs in the unit cube: param
 ``lower_i + z_i * (upper_i - lower_i)``, so ``sigma0`` (0.25) is that fraction of each
 bound's width, pycma's ``BoundTransform`` keeps the bounded coordinates inside [0, 1], and
 periodic ones (phases) are left unbounded and wrapped into their range by
-``ParameterSpace.project`` before they are evaluated.
+``ParameterSpace.project`` before they are evaluated (``bound_phases``: boxed in their
+declared range like the others instead, a variant ``bench optimizers`` measures).
 
 Fitness is maximised here, as everywhere in sim2real; pycma minimises, so it is told
 ``-fitness``. Like the annealer, the first ``ask`` returns the start ``x0`` alone, to be
@@ -65,6 +66,8 @@ class CMAES:
             candidates); pycma's own stopping rules (tolx, tolfun, ...) may end it sooner.
         popsize: candidates per generation.
         sigma0: initial step size, a fraction of each bound's width.
+        bound_phases: box the periodic parameters in their declared range too (pycma's
+            BoundTransform) instead of leaving them unbounded and wrapping them.
     """
 
     def __init__(
@@ -75,12 +78,14 @@ class CMAES:
         max_iterations: int,
         popsize: int = POPSIZE,
         sigma0: float = SIGMA0,
+        bound_phases: bool = False,
     ) -> None:
         if max_iterations < 1 or popsize < 2 or not sigma0 > 0.0:
             raise ValueError("need max_iterations >= 1, popsize >= 2 and sigma0 > 0")
         self.cma = import_cma()
         self.space, self.seed = space, int(seed)
         self.max_iterations, self.popsize, self.sigma0 = int(max_iterations), int(popsize), sigma0
+        self.bound_phases = bool(bound_phases)
         self.width = space.upper - space.lower
         self.x0 = space.project(np.asarray(x0, dtype=np.float64)).copy()
         self.iteration = 0  # generations completed
@@ -106,11 +111,11 @@ class CMAES:
             "sigma0": self.sigma0,
             "sigma0_unit": "fraction of each bound's width",
             "generations": self.max_iterations,
-            "periodic": "unbounded, wrapped into range",
+            "periodic": "bounded" if self.bound_phases else "unbounded, wrapped into range",
         }
 
     def _build(self) -> None:
-        bounded = ~np.asarray(self.space.periodic, dtype=bool)
+        bounded = ~np.asarray(self.space.periodic, dtype=bool) | self.bound_phases
         lower = [0.0 if b else None for b in bounded]
         upper = [1.0 if b else None for b in bounded]
         options = {

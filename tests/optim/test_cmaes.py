@@ -109,3 +109,12 @@ def test_without_pycma_the_error_names_the_extra(monkeypatch) -> None:
     monkeypatch.setattr(builtins, "__import__", no_cma)
     with pytest.raises(ConfigError, match=r"pip install 'sim2real\[cma\]'"):
         CMAES(SPACE, np.zeros(N), seed=1, max_iterations=3)
+
+
+def test_bounded_phases_stay_in_their_box_and_are_recorded() -> None:
+    """``bound_phases``: pycma boxes the phases too (no wrap needed), and says so."""
+    es = CMAES(SPACE, np.zeros(N), seed=3, max_iterations=20, popsize=8, bound_phases=True)
+    es.tell(_fitness(es.ask()))
+    _run(es)  # asserts every candidate within [lower, upper]
+    assert es.settings()["periodic"] == "bounded"
+    assert es.result().fbest > -0.05  # near the optimum, phases approached from inside
