@@ -79,3 +79,22 @@ def test_rig_policy_records_its_fine_tune_and_walks_cooler() -> None:
     assert rig["falls"] == 0
     assert rig["distance_mean_m"] >= 0.7 * shipped["distance_mean_m"]
     assert rig["effort_mean"] <= 0.32 < shipped["effort_mean"]
+
+
+ADAPTIVE = character_dir("spider") / "policy_adaptive.json"
+
+
+def test_adaptive_policy_records_its_optimizer_and_walks_farther(spider) -> None:
+    """policy_adaptive.json: the full default schedule with --optimizer adaptive
+    --step-floor 1 (issue 19), and it walks farther than policy.json."""
+    provenance = load_policy(ADAPTIVE).provenance
+    argv = shlex.split(provenance["command"])
+    assert argv[:3] == ["sim2real", "anneal", "spider"]
+    assert argv[argv.index("--optimizer") + 1] == "adaptive" == provenance["optimizer"]
+    assert float(argv[argv.index("--step-floor") + 1]) == provenance["adaptation"]["min_factor"]
+    assert provenance["iterations_done"] == Schedule().n_iterations
+    assert provenance["schedule"]["rate"] == spider.config.anneal.rate
+    adaptive = evaluate_policy(ADAPTIVE, trials=2, seed=1000).summary()
+    shipped = evaluate_policy(SHIPPED, trials=2, seed=1000).summary()
+    assert adaptive["falls"] == 0
+    assert adaptive["distance_mean_m"] > shipped["distance_mean_m"]
