@@ -72,9 +72,10 @@ class ChainSet:
             raise ValueError("exchange_every must be >= 1 and ladder >= 1")
         self.scheme, self.exchange_every, self.ladder = scheme, int(exchange_every), float(ladder)
         self.seed, self.schedule = int(seed), schedule
-        scales = (
-            ladder ** (np.arange(k) / (k - 1)) if scheme == "tempering" else np.ones(k)
-        ).tolist()
+        # libm's pow (Python's **), not numpy's, which differs on AVX-512 CPUs (schedule.py)
+        scales = [
+            float(ladder) ** (i / (k - 1)) if scheme == "tempering" else 1.0 for i in range(k)
+        ]
         self.chains: list[Annealer] = [
             Annealer(space, step_k, schedule, seed, x0[i], max_iterations, i, scales[i])
             if adaptation is None

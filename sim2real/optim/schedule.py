@@ -53,8 +53,17 @@ class Schedule:
         return math.ceil(math.log(self.t_final / self.t_initial) / math.log(self.rate) - 1e-12)
 
     def temperature(self, iteration: int | np.ndarray) -> float | np.ndarray:
-        """T at ``iteration`` (iteration 0 is the initial state, at t_initial)."""
-        return self.t_initial * np.power(self.rate, iteration)
+        """T at ``iteration`` (iteration 0 is the initial state, at t_initial).
+
+        Computed with libm's ``math.pow``, not ``np.power``: numpy's power takes other
+        code on CPUs with AVX-512 (SVML), whose last bits differ, and a run must not
+        depend on the CPU it ran on (on a CPU without AVX-512 the two agree bit for bit).
+        """
+        if np.ndim(iteration) == 0:
+            return self.t_initial * math.pow(self.rate, float(iteration))
+        steps = np.asarray(iteration, dtype=np.float64)
+        powers = [math.pow(self.rate, float(i)) for i in steps.ravel()]
+        return self.t_initial * np.array(powers).reshape(steps.shape)
 
     def max_step(self, k: np.ndarray, temperature: float) -> np.ndarray:
         """d_max = k (T + 1), per parameter."""

@@ -93,7 +93,10 @@ def _digest(rows: list) -> str:
 
 
 def test_a_run_is_pinned_bit_for_bit() -> None:
-    """The numbers of main before optim/ existed (anneal/annealer.py at 9905624)."""
+    """The numbers of main before optim/ existed (anneal/annealer.py at 9905624), re-pinned
+    when the temperature moved from np.power to libm's pow (optim/schedule.py): the old
+    pins held only on AVX-512 CPUs, where numpy's power differs in the last bits; the
+    annealer's code was unchanged (8652c17 gives these numbers on a CPU without AVX-512)."""
     space = replace(_space(), periodic=np.array([False] * 5 + [True]))
     schedule = Schedule(rate=0.99, moves_per_iteration=2, fitness_scale=0.5)
     annealer = Annealer(space, np.full(6, 0.2), schedule, 7, np.full(6, 4.0))
@@ -102,4 +105,4 @@ def test_a_run_is_pinned_bit_for_bit() -> None:
         candidates = annealer.ask(3)
         rows += annealer.tell(-((candidates - OPTIMUM) ** 2).sum(axis=1))
     assert len(rows) == 689 and annealer.fbest.hex() == "-0x1.6ff8ecddbcfaap-9"
-    assert _digest(rows) == "6185ffc54743a842927d3859b20556a0254611848bb5d2561684d16476f7a07d"
+    assert _digest(rows) == "690fdfd51b842f2d5fa3bc04d7b9ffd424e20cf5b276c51ff8fd978dac14e3c2"

@@ -86,20 +86,21 @@ def test_bad_settings_are_refused() -> None:
     [
         (
             "independent",
-            "-0x1.1994908f20ae5p-12",
+            "-0x1.1994908f20b67p-12",
             0,
-            "dc684f315dfffe2429f4ceb02f5718fb4dfab172100b72dcfca1c5d020bb56d8",
+            "69e92092e61eee533d1cd427f8947e1138a6ee0f34e37cd2bd5d0a07c9c854c8",
         ),
         (
             "tempering",
-            "-0x1.c15b9f57bf4b6p-10",
+            "-0x1.c15b9f57bf46ep-10",
             19,
-            "5a70779abca44f327970729aa64721f9b0d0a5b4bf35e36c1881693a1959bdda",
+            "55550a26f7665a2c8ad5388cdd16d8750ead73159c6cbc888af5e1584903b079",
         ),
     ],
 )
 def test_a_run_is_pinned_bit_for_bit(scheme: str, fbest: str, swaps: int, digest: str) -> None:
-    """The numbers of main before optim/ existed (anneal/chains.py at 9905624)."""
+    """The numbers of main before optim/ existed (anneal/chains.py at 9905624), re-pinned
+    with libm's pow for the temperatures and the ladder (test_annealer.py says why)."""
     optimum = np.array([1.5, -2.0, 0.25, 3.0, -0.75, 0.0])
     space = ParameterSpace(
         names=tuple(f"x{i}" for i in range(N)),
