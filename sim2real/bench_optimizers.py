@@ -239,8 +239,6 @@ def bench_optimizers(
                 f"{name} seed {seed}: best {trace.best[-1]:.4f} after {trace.episodes[-1]} "
                 f"episodes, {trace.seconds:.1f} s"
             )
-            if should_stop():
-                break
         if should_stop():
             break
     traces = {name: runs for name, runs in traces.items() if runs}

@@ -195,9 +195,10 @@ def policy_character_dir(policy: PolicyFile, source: Path | str | None = None) -
             what to do.
     """
     name = policy.character
-    local = Path(name)
-    if (models_root() / name / "task.toml").is_file() or (local / "task.toml").is_file():
+    try:
         return character_dir(name)
+    except ConfigError:
+        pass  # neither bundled nor ./<name>: the folder it was annealed on, if still there
     recorded = policy.provenance.get("model_dir")
     if isinstance(recorded, str) and (Path(recorded) / "task.toml").is_file():
         return Path(recorded)

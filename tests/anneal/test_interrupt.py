@@ -65,10 +65,11 @@ def test_a_signal_saves_the_run_and_resume_ends_it_bit_identical(
     assert done < 200
     if threads:  # the checkpoint holds the run's own thread count
         saved = json.loads((stopped / "checkpoint.json").read_text())
-        assert '"threads": 1' in json.dumps(saved)
+        assert saved["settings"]["threads"] == 1
     assert main(["anneal", "--resume", str(stopped), "--quiet", *threads]) == 0
     if threads:  # and went on with the thread count the resume gave
-        assert '"threads": 2' in (stopped / "checkpoint.json").read_text()
+        saved = json.loads((stopped / "checkpoint.json").read_text())
+        assert saved["settings"]["threads"] == 2
     assert main(["anneal", "spider", "--out", str(whole), *RUN, *args]) == 0
     assert (stopped / "anneal.csv").read_bytes() == (whole / "anneal.csv").read_bytes()
     a = json.loads((stopped / "policy.json").read_text())
