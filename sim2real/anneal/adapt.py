@@ -35,6 +35,7 @@ from typing import Any
 from sim2real.anneal.interrupt import StopRequest
 from sim2real.anneal.run import RunSummary, resume_anneal, run_anneal
 from sim2real.anneal.settings import AnnealSettings
+from sim2real.controllers.fdc import ADAPT_AMPLITUDE_LIMIT, DEFAULT_AMPLITUDE_LIMIT
 from sim2real.errors import ConfigError
 from sim2real.policy.onnx_export import export_policy
 from sim2real.policy.policy_file import atomic_write_text, load_policy
@@ -74,6 +75,10 @@ class AdaptSettings:
         sysid_iterations: the fit's iterations.
         t_initial: the fine-tune's start temperature (cool: refine, do not forget).
         randomize: fine-tune on copies spread around the fit (the task's ``[randomize]``).
+        amplitude_limit: the fine-tune's FDC amplitude bound, as a fraction of each joint's
+            range (``anneal --amplitude-limit``; None: the task's). Above the task's 0.5
+            the sines may clip at the range, a squarer wave: on the laggy rig D2 a
+            fine-tune at 1.0 walked 4.00 m where one at 0.5 stopped at 3.80 m.
         effort_penalty, effort_free: override the task's ``[fitness]`` values (None: keep).
         eval_trials, eval_seed: the evaluation's trials and seed (``sim2real evaluate``).
         command: the command line (recorded in the report and the policy).
@@ -88,6 +93,7 @@ class AdaptSettings:
     seed: int = 0
     t_initial: float = 0.2
     randomize: bool = True
+    amplitude_limit: float | None = ADAPT_AMPLITUDE_LIMIT
     effort_penalty: float | None = None
     effort_free: float | None = None
     terrain: str = "flat"
@@ -179,6 +185,7 @@ def adapt(
             "iterations": summary.result.iterations,
             "t_initial": settings.t_initial,
             "randomize": settings.randomize,
+            "amplitude_limit": _amplitude_limit(settings),
             "effort_penalty": settings.effort_penalty,
             "effort_free": settings.effort_free,
             "initial_fitness": summary.initial_fitness,
@@ -345,11 +352,22 @@ def _fine_tune_stage(
         randomize=settings.randomize and config.randomize is not None,
         servo_params=str(fit_file),
         init_policy=str(settings.policy),
+        amplitude_limit=_amplitude_limit(settings),
         effort_penalty=settings.effort_penalty,
         effort_free=settings.effort_free,
         command=settings.command,
     )
     return run_anneal(anneal, progress, stop=stop)
+
+
+def _amplitude_limit(settings: AdaptSettings) -> float | None:
+    """The fine-tune's amplitude limit: the setting's, for an FDC policy, never below the
+    policy's own (its amplitudes must fit); None for other controllers."""
+    policy = load_policy(settings.policy)
+    if policy.controller_type != "fdc" or settings.amplitude_limit is None:
+        return None
+    own = float(policy.hyperparameters.get("amplitude_limit", DEFAULT_AMPLITUDE_LIMIT))
+    return max(settings.amplitude_limit, own)
 
 
 def _evaluate_stage(

@@ -165,6 +165,7 @@ class RayEngine:
         effort_penalty: float | None = None,
         effort_free: float | None = None,
         anneal_frequency: bool = False,
+        amplitude_limit: float | None = None,
     ) -> None:
         try:
             import ray
@@ -192,6 +193,7 @@ class RayEngine:
                 effort_penalty,
                 effort_free,
                 anneal_frequency,
+                amplitude_limit,
             )
             for _ in range(n_workers)
         ]
@@ -231,6 +233,7 @@ class _RayRider:
         effort_penalty: float | None = None,
         effort_free: float | None = None,
         anneal_frequency: bool = False,
+        amplitude_limit: float | None = None,
     ) -> None:
         servo, uncertainty = servo_fit(servo_params)
         loaded = load_character(
@@ -240,7 +243,7 @@ class _RayRider:
             servo,
             effort_penalty,
             effort_free,
-            controller_overrides(anneal_frequency),
+            controller_overrides(anneal_frequency, amplitude_limit),
         )
         self.engine = LocalEngine(
             loaded, n_candidates, seconds, seed, 1, randomize, servo, uncertainty
@@ -284,5 +287,6 @@ def make_engine(
             effort_penalty=settings.effort_penalty,
             effort_free=settings.effort_free,
             anneal_frequency=settings.anneal_frequency,
+            amplitude_limit=settings.amplitude_limit,
         )
     raise ConfigError(f"--engine {kind!r}: valid engines are {', '.join(ENGINES)}")

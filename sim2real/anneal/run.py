@@ -128,7 +128,7 @@ def run_anneal(
         servo,
         settings.effort_penalty,
         settings.effort_free,
-        controller_overrides(settings.anneal_frequency),
+        controller_overrides(settings.anneal_frequency, settings.amplitude_limit),
     )
     schedule = make_schedule(character, settings)
     seconds = settings.episode_seconds or character.config.episode_seconds
@@ -156,6 +156,8 @@ def run_anneal(
     }
     if settings.anneal_frequency:
         provenance["anneal_frequency"] = True
+    if settings.amplitude_limit is not None:
+        provenance["amplitude_limit"] = settings.amplitude_limit
     if settings.randomize:
         variants = getattr(engine, "variants", None) or run_variants(
             character, settings.seed, servo, uncertainty

@@ -52,6 +52,8 @@ class AnnealSettings:
         effort_free: replaces ``[fitness] effort_free`` (the effort that costs nothing).
         anneal_frequency: anneal an FDC's base frequency too (``[controller]
             anneal_frequency``, within its frequency_range_hz), whatever the task says.
+        amplitude_limit: replaces an FDC's ``[controller] amplitude_limit`` (each
+            amplitude's bound as a fraction of its joint's range); None: the task's.
         optimizer: "anneal" (the paper's, the default), "adaptive" (its chain with step
             sizes that adapt per group, optim/adaptive.py) or "cma" (CMA-ES, optim/cmaes.py:
             ``iterations`` then counts generations of ``popsize`` candidates; by default
@@ -93,6 +95,7 @@ class AnnealSettings:
     effort_penalty: float | None = None
     effort_free: float | None = None
     anneal_frequency: bool = False
+    amplitude_limit: float | None = None
     optimizer: str = "anneal"
     popsize: int = 16
     step_floor: float | None = None
@@ -101,9 +104,14 @@ class AnnealSettings:
 OPTIMIZERS = ("anneal", "adaptive", "cma")
 
 
-def controller_overrides(anneal_frequency: bool) -> dict[str, Any]:
+def controller_overrides(
+    anneal_frequency: bool, amplitude_limit: float | None = None
+) -> dict[str, Any]:
     """The ``[controller]`` settings a run replaces (``load_character``'s overrides)."""
-    return {"anneal_frequency": True} if anneal_frequency else {}
+    overrides: dict[str, Any] = {"anneal_frequency": True} if anneal_frequency else {}
+    if amplitude_limit is not None:
+        overrides["amplitude_limit"] = amplitude_limit
+    return overrides
 
 
 def prepare_out_dir(out: Path, force: bool = False) -> None:

@@ -19,6 +19,7 @@ from sim2real.cli.options import (
     positive_float,
     positive_int,
 )
+from sim2real.controllers.fdc import ADAPT_AMPLITUDE_LIMIT
 from sim2real.errors import ConfigError
 
 
@@ -66,6 +67,16 @@ def register(sub: SubParsers) -> None:
         "--no-randomize",
         action="store_true",
         help="fine-tune on the fitted servos only, not on copies spread around the fit",
+    )
+    adapt.add_argument(
+        "--amplitude-limit",
+        type=positive_float,
+        default=ADAPT_AMPLITUDE_LIMIT,
+        metavar="F",
+        help="the fine-tune's largest FDC amplitude of each harmonic, as a fraction of its "
+        f"joint's range (default {ADAPT_AMPLITUDE_LIMIT}; the task anneals with 0.5): room "
+        "for a squarer wave that swings a soft or laggy servo farther (`anneal "
+        "--amplitude-limit`); ignored for other controllers",
     )
     adapt.add_argument(
         "--effort-penalty",
@@ -125,6 +136,7 @@ def run_adapt(args: argparse.Namespace) -> int:
         seed=args.seed,
         t_initial=args.t_initial,
         randomize=not args.no_randomize,
+        amplitude_limit=args.amplitude_limit,
         effort_penalty=args.effort_penalty,
         effort_free=args.effort_free,
         eval_trials=args.trials,

@@ -355,6 +355,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         effort_penalty=args.effort_penalty,
         effort_free=args.effort_free,
         anneal_frequency=args.anneal_frequency,
+        amplitude_limit=args.amplitude_limit,
         optimizer=args.optimizer,
         popsize=args.popsize,
         step_floor=args.step_floor,

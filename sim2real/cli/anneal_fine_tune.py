@@ -1,8 +1,9 @@
 """``sim2real anneal``'s flags for training on a rig: its servos, effort, a start policy.
 
 ``add_fine_tune_flags`` adds --servo-params, --effort-penalty, --effort-free,
---anneal-frequency and --init; ``check_fine_tune_inputs`` reads the files they name once,
-so that a bad one is refused (exit 2) before the run's folder exists.
+--anneal-frequency, --amplitude-limit and --init; ``check_fine_tune_inputs`` reads the
+files they name once, so that a bad one is refused (exit 2) before the run's folder
+exists.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sim2real.cli.options import non_negative_float
+from sim2real.cli.options import non_negative_float, positive_float
 
 
 def add_fine_tune_flags(parser: argparse.ArgumentParser) -> None:
@@ -53,6 +54,17 @@ def add_fine_tune_flags(parser: argparse.ArgumentParser) -> None:
         "(on issue 18's laggy rig D2 a fine-tune moved 1.5 to 1.56 Hz and gained nothing)",
     )
     parser.add_argument(
+        "--amplitude-limit",
+        type=positive_float,
+        default=None,
+        metavar="F",
+        help="the spider's (FDC's) largest amplitude of each harmonic, as a fraction of its "
+        "joint's range (replaces [controller] amplitude_limit, 0.5; at most 2): above 0.5 the "
+        "sines may sum past the range, which clips them into a squarer wave that swings a "
+        "soft or laggy servo farther; the policy records it. `sim2real adapt` fine-tunes "
+        "with 1.0",
+    )
+    parser.add_argument(
         "--init",
         type=Path,
         default=None,
@@ -69,7 +81,7 @@ def check_fine_tune_inputs(args: argparse.Namespace) -> None:
     from sim2real.sim.character import load_character
 
     servo_fit(args.servo_params)
-    overrides = controller_overrides(args.anneal_frequency)
+    overrides = controller_overrides(args.anneal_frequency, args.amplitude_limit)
     character = load_character(args.character, controller_overrides=overrides)
     if args.init is not None:
         initial_policy_params(character, args.init)

@@ -30,6 +30,16 @@ if TYPE_CHECKING:
     import onnx
 
 
+#: an amplitude's upper bound, as a fraction of its joint's range, unless a task or run
+#: says otherwise (``amplitude_limit``); policy files record another value only
+DEFAULT_AMPLITUDE_LIMIT = 0.5
+#: the one ``sim2real adapt``'s fine-tunes use: room for the squarer wave a soft or laggy
+#: rig's servos need to swing as far
+ADAPT_AMPLITUDE_LIMIT = 1.0
+#: the widest ``amplitude_limit`` accepted: a harmonic spanning twice the joint's range
+MAX_AMPLITUDE_LIMIT = 2.0
+
+
 @dataclass(frozen=True)
 class FdcConfig:
     """``[controller]`` of ``type = "fdc"``: K, f and how the parameters start.
@@ -38,6 +48,9 @@ class FdcConfig:
         harmonics: K, sines per joint. frequency_hz: f [Hz] (the start value when annealed).
         anneal_frequency: whether f is annealed too, within frequency_range_hz [Hz].
         init_amplitude: initial amplitudes are drawn in [0, this] [rad].
+        amplitude_limit: the largest amplitude of each harmonic, as a fraction of its
+            joint's range (0.5: one sine alone spans the range; above it the sum clips at
+            the range, a squarer wave that swings a soft servo farther).
     """
 
     harmonics: int = 2
@@ -45,6 +58,7 @@ class FdcConfig:
     anneal_frequency: bool = False
     frequency_range_hz: tuple[float, float] = (0.25, 4.0)
     init_amplitude: float = 0.1
+    amplitude_limit: float = DEFAULT_AMPLITUDE_LIMIT
     type: str = field(default="fdc", init=False)
 
 
@@ -57,6 +71,9 @@ def parse_config(table: TomlTable) -> FdcConfig:
         anneal_frequency=table.boolean("anneal_frequency", default.anneal_frequency),
         frequency_range_hz=table.pair("frequency_range_hz", default.frequency_range_hz),
         init_amplitude=table.number("init_amplitude", default.init_amplitude, low=0.0),
+        amplitude_limit=table.number(
+            "amplitude_limit", default.amplitude_limit, high=MAX_AMPLITUDE_LIMIT, positive=True
+        ),
     )
 
 
@@ -71,6 +88,7 @@ class FrequencyDomainController:
         anneal_frequency: whether f is one more annealed parameter.
         frequency_range_hz: bounds of f when annealed [Hz].
         init_amplitude: initial amplitudes are drawn uniformly in [0, this] [rad].
+        amplitude_limit: each amplitude's upper bound, as a fraction of its joint's range.
     """
 
     type_name = "fdc"
@@ -86,6 +104,7 @@ class FrequencyDomainController:
         anneal_frequency: bool = False,
         frequency_range_hz: tuple[float, float] = (0.25, 4.0),
         init_amplitude: float = 0.1,
+        amplitude_limit: float = DEFAULT_AMPLITUDE_LIMIT,
     ) -> None:
         self.joint_names = tuple(joint_names)
         self.joint_range = np.asarray(joint_range, dtype=np.float64).reshape(-1, 2)
@@ -96,6 +115,11 @@ class FrequencyDomainController:
         self.anneal_frequency = bool(anneal_frequency)
         self.frequency_range_hz = (float(frequency_range_hz[0]), float(frequency_range_hz[1]))
         self.init_amplitude = float(init_amplitude)
+        self.amplitude_limit = float(amplitude_limit)
+        if not 0.0 < self.amplitude_limit <= MAX_AMPLITUDE_LIMIT:
+            raise ConfigError(
+                f"FDC: amplitude_limit {amplitude_limit} must lie in (0, {MAX_AMPLITUDE_LIMIT}]"
+            )
         self.space = self._build_space()
         n_j, n_k = len(self.joint_names), self.harmonics
         self._slices = {
@@ -124,7 +148,8 @@ class FrequencyDomainController:
             add(f"offset[{joint}]", "offset", lo[j], hi[j])
         for j, joint in enumerate(self.joint_names):
             for k in range(1, self.harmonics + 1):
-                add(f"amplitude[{joint}][{k}]", "amplitude", 0.0, 0.5 * (hi[j] - lo[j]))
+                limit = self.amplitude_limit * (hi[j] - lo[j])
+                add(f"amplitude[{joint}][{k}]", "amplitude", 0.0, limit)
         for joint in self.joint_names:
             for k in range(1, self.harmonics + 1):
                 add(f"phase[{joint}][{k}]", "phase", 0.0, 2.0 * np.pi, wraps=True)
@@ -184,13 +209,18 @@ class FrequencyDomainController:
         return self.space.project(params)
 
     def hyperparameters(self) -> dict[str, Any]:
-        return {
+        """The settings a policy file records (``amplitude_limit`` only when it is not the
+        default, so that policy files written before it existed still match)."""
+        hyper: dict[str, Any] = {
             "harmonics": self.harmonics,
             "frequency_hz": self.frequency_hz,
             "anneal_frequency": self.anneal_frequency,
             "frequency_range_hz": list(self.frequency_range_hz),
             "joint_range": self.joint_range.tolist(),
         }
+        if self.amplitude_limit != DEFAULT_AMPLITUDE_LIMIT:
+            hyper["amplitude_limit"] = self.amplitude_limit
+        return hyper
 
     def params_to_json(self, params: np.ndarray) -> dict[str, Any]:
         offset, amplitude, phase, frequency = self.unpack(params)
@@ -220,6 +250,15 @@ class FrequencyDomainController:
                 f"FDC params use f = {frequency} Hz but the controller is fixed at "
                 f"{self.frequency_hz} Hz"
             )
+        limit = self.amplitude_limit * (self.joint_range[:, 1] - self.joint_range[:, 0])
+        over = np.flatnonzero(np.any(amplitude > limit[:, None] + 1e-12, axis=1))
+        if len(over):
+            j = int(over[0])
+            raise PolicyMismatchError(
+                f"FDC amplitude {amplitude[j].max():.4g} rad of joint {self.joint_names[j]!r} "
+                f"is above the controller's amplitude_limit {self.amplitude_limit} of its "
+                f"range ({limit[j]:.4g} rad); run with --amplitude-limit as large as the policy's"
+            )
         parts = [offset, amplitude.ravel(), phase.ravel()]
         if self.anneal_frequency:
             parts.append(np.array([frequency]))
@@ -241,6 +280,7 @@ def build(
         anneal_frequency=config.anneal_frequency,
         frequency_range_hz=config.frequency_range_hz,
         init_amplitude=config.init_amplitude,
+        amplitude_limit=config.amplitude_limit,
     )
 
 
@@ -256,6 +296,7 @@ def from_hyperparameters(
             frequency_hz=float(hyper["frequency_hz"]),
             anneal_frequency=bool(hyper["anneal_frequency"]),
             frequency_range_hz=tuple(hyper["frequency_range_hz"]),
+            amplitude_limit=float(hyper.get("amplitude_limit", DEFAULT_AMPLITUDE_LIMIT)),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise PolicyMismatchError(f"FDC hyper-parameters are incomplete: {exc}") from exc
@@ -315,5 +356,5 @@ CONTROLLER = ControllerType(
     build=build,
     from_hyperparameters=from_hyperparameters,
     onnx_graph=onnx_graph,
-    policy_settable=("anneal_frequency",),
+    policy_settable=("anneal_frequency", "amplitude_limit"),
 )

@@ -79,10 +79,15 @@ def onnx_graph(controller: Controller, params: np.ndarray) -> onnx.GraphProto:
     return entry.onnx_graph(controller, params)
 
 
+def policy_settable(kind: str) -> tuple[str, ...]:
+    """The config fields a policy file of controller type ``kind`` may set for itself
+    (``ControllerType.policy_settable``); () for an unknown type."""
+    entry = CONTROLLERS.get(kind)
+    return () if entry is None else entry.policy_settable
+
+
 def policy_settings(kind: str, hyperparameters: Mapping[str, Any]) -> dict[str, Any]:
     """The config fields a policy file of controller type ``kind`` sets for itself
     (``ControllerType.policy_settable``), from its ``hyperparameters``; {} for an unknown
     type or when it has none of them."""
-    entry = CONTROLLERS.get(kind)
-    settable = () if entry is None else entry.policy_settable
-    return {key: hyperparameters[key] for key in settable if key in hyperparameters}
+    return {key: hyperparameters[key] for key in policy_settable(kind) if key in hyperparameters}

@@ -17,7 +17,12 @@ from sim2real import __version__
 from sim2real.characters import character_dir, models_root
 from sim2real.config import TaskConfig, load_task
 from sim2real.controllers.base import Controller
-from sim2real.controllers.registry import controller_config, make_controller, policy_settings
+from sim2real.controllers.registry import (
+    controller_config,
+    make_controller,
+    policy_settable,
+    policy_settings,
+)
 from sim2real.errors import ConfigError, PolicyMismatchError
 from sim2real.policy.policy_file import PolicyFile
 from sim2real.sim.rollout import EpisodeRunner
@@ -244,8 +249,10 @@ def policy_params(
     expected = character.controller.hyperparameters()
     held = dict(policy.hyperparameters)
     if settable_may_differ:  # the parameters say what they need (params_from_json checks)
-        own = policy_settings(policy.controller_type, held)
-        held.update({key: expected.get(key) for key in own})
+        for key in policy_settable(policy.controller_type):
+            held.pop(key, None)
+            if key in expected:
+                held[key] = expected[key]
     if held != expected:
         keys = sorted(k for k in held.keys() | expected.keys() if held.get(k) != expected.get(k))
         ours = {k: policy.hyperparameters.get(k) for k in keys}

@@ -39,7 +39,10 @@ def test_adapt_writes_a_policy_for_the_fitted_servos(rig_log: Path, tmp_path: Pa
     assert set(report["distance_m"]) == {"original", "adapted"}
     assert set(report["distance_m"]["adapted"]) == {"nominal", "fitted"}
     assert report["fine_tune"]["iterations"] == 3
-    provenance = load_policy(out / "policy.json").provenance
+    assert report["fine_tune"]["amplitude_limit"] == 1.0  # room for a squarer wave
+    adapted = load_policy(out / "policy.json")
+    assert adapted.hyperparameters["amplitude_limit"] == 1.0
+    provenance = adapted.provenance
     assert provenance["servo_params"]["file"] == str(out / "servo_fit.toml")
     assert provenance["init_policy"]["file"] == str(SHIPPED)
     assert provenance["command"].startswith("sim2real adapt --log")
