@@ -67,7 +67,8 @@ class AdaptSettings:
 
     Attributes:
         log: telemetry CSV of a ``deploy --log`` run on the rig.
-        policy: the policy.json that ran (the fine-tune starts from it).
+        policy: the policy.json the fine-tune starts from (the one that ran, or a faster
+            one: the fit reads only the log).
         rig: the rig file the log was taken on.
         out: the run's folder.
         iterations: fine-tune iterations (the schedule goes from ``t_initial`` to the

@@ -38,7 +38,12 @@ def register(sub: SubParsers) -> None:
     )
     adapt.add_argument("--log", type=Path, required=True, help="telemetry CSV of a deploy run")
     adapt.add_argument(
-        "--policy", type=Path, required=True, help="the policy.json that ran in that log"
+        "--policy",
+        type=Path,
+        required=True,
+        help="the policy.json to fine-tune: the one that ran in the log, or a faster one "
+        "(the fit reads only the log; e.g. log a first walk with the cool "
+        "models/spider/policy_rig.json, adapt models/spider/policy.json)",
     )
     add_rig(adapt, "rig file the log was taken on (default: the bundled hardware/spider_rig.toml)")
     adapt.add_argument("--out", type=Path, required=True, help="directory for the results")

@@ -28,7 +28,9 @@ def register(sub: SubParsers) -> None:
         help="fit the servo model (kp, kv, damping, friction, latency) to a deploy run's telemetry",
         description="Replay the targets of a `sim2real deploy --log` run on the rig's character "
         "in MuJoCo, anneal the servo deviation (kp, kv, damping and friction scales, latency) "
-        "that makes the simulated joint angles match the logged ones, refine it by least "
+        "that makes the simulated joint angles match the logged ones (each residual weighed "
+        "by how well the log knows it: a slow joint's more than a fast one's, whose error is "
+        "mostly the sample instant's), refine it by least "
         "squares and give each value an uncertainty (value +- half-width). Writes "
         "servo_fit.toml (a servo-parameter file for evaluate/emulate --servo-params), "
         "servo_fit.xml (an MJCF default class with the fitted values), sysid.json, sysid.csv "
@@ -209,7 +211,7 @@ def run_compare(args: argparse.Namespace) -> int:
         deviations[args.servo_params.stem] = load_servo_params(args.servo_params)
     _, replay = _setup(args.telemetry, args, n_sims=len(deviations))
     out = args.out or args.telemetry.with_name(args.telemetry.stem + "_compare.png")
-    rmse = replay.rmse(list(deviations.values()))
+    rmse = replay.rmse(list(deviations.values()), weighted=False)
     png = _try_compare_plot(replay, deviations, out, args.seconds or None)
     report = {
         "telemetry": str(args.telemetry),

@@ -40,8 +40,10 @@ class SysidResult:
     Attributes:
         fitted: the best deviation. uncertainty: how far off each of its values may
             be (refine.py). rmse_before, rmse_after: replay RMSE [rad] with the nominal
-            model and with ``fitted``. log: (iteration, rmse [rad]) of the annealing's
-            current state. seconds: wall time [s] of the fit, refinement included.
+            model and with ``fitted``, every residual weighing the same (the fit itself
+            minimises the timing-weighted RMSE, sysid/replay.py). log: (iteration,
+            weighted rmse [rad]) of the annealing's current state. seconds: wall time [s]
+            of the fit, refinement included.
     """
 
     fitted: ServoDeviation
@@ -170,11 +172,14 @@ def fit(
         evaluations += profile.evaluations
         fitted, rmse = profile.deviation, profile.rmse
         uncertainty = profile.widen(fitted, uncertainty)
+    before = replay.rmse([ServoDeviation()], weighted=False)[0]
+    after = replay.rmse([fitted], weighted=False)[0]
+    evaluations += 2
     return SysidResult(
         fitted=fitted,
         uncertainty=uncertainty,
-        rmse_before=nominal,
-        rmse_after=rmse,
+        rmse_before=float(before),
+        rmse_after=float(after),
         evaluations=evaluations,
         iterations=len(stages) * per_stage,
         seconds=time.monotonic() - started,

@@ -38,6 +38,7 @@ from sim2real.sim.servo import ServoDeviation, ServoUncertainty
 from sim2real.sysid.refine import (
     BOUND,
     SCALE_KEYS,
+    SSR_TOLERANCE,
     _deviation,
     _errors,
     _lm,
@@ -49,7 +50,7 @@ from sim2real.sysid.replay import Replay
 #: friction values scanned, log-spaced over [1 / BOUND, BOUND] (steps of × 1.26)
 PROFILE_POINTS = 13
 #: a refitted SSR within this fraction of the best is consistent with the log (module doc)
-PROFILE_TOLERANCE = 0.10
+PROFILE_TOLERANCE = SSR_TOLERANCE
 #: the scales refitted at each friction (indices into SCALE_KEYS; friction is index 3)
 _FREE = (0, 1, 2)
 _FRICTION = 3

@@ -20,7 +20,15 @@ moves:
 - latency is known to one physics step either side (the effective latency of a bus
   lies between steps, and a stiff rig's replay may prefer the step after the true
   one), and the scales move with it: the larger of the differences to the fits at the
-  adjacent latencies is added, so the interval holds those fits too.
+  adjacent latencies is added, so the interval holds those fits too;
+- and it is never narrower than the log can tell at all: the error surface is rough at
+  small steps (stick-slip events, contacts), and a refitted SSR less than
+  ``SSR_TOLERANCE`` above the best is no evidence (the friction profile's rule,
+  profile.py). Each half-width is at least the shift of that scale, the others refitted,
+  that raises the SSR by that much, in the quadratic model of the SSR measured with
+  ``TOLERANCE_STEPS`` (the roughness's scale): sqrt(tol SSR (JᵀJ)⁻¹ₖₖ). On the 20 s log
+  of the laggy rig D2 the statistical width held kv ± 0.016 and damping ± 0.044 around
+  × 1.049 and × 0.959 (truth 1.0 and 1.05), where this gives ± 0.089 and ± 0.099.
 
 A scale the fit left at its bound (× BOUND or ÷ BOUND) is not identified: its
 half-width is at least the value itself. Latency's is at least one physics step, or
@@ -46,6 +54,11 @@ COVERAGE = 3.0
 #: central-difference steps in ln-scale: 3 %, and 15 % for friction, whose effect on
 #: the replay is small and rough at finer steps (stick-slip events come and go)
 FD_STEPS = np.array([0.03, 0.03, 0.03, 0.15])
+#: a refitted SSR within this fraction of the best is consistent with the log (profile.py)
+SSR_TOLERANCE = 0.10
+#: the steps in ln-scale of the SSR's quadratic model behind the tolerance's widths (module
+#: doc): the scale of the surface's roughness, so that the bumps do not pass for curvature
+TOLERANCE_STEPS = np.array([0.1, 0.1, 0.1, 0.3])
 #: replays per Jacobian: the point and two per ln-scale
 JACOBIAN_REPLAYS = 1 + 2 * len(SCALE_KEYS)
 #: every ln-scale free (the Jacobian's and the refinement's default)
@@ -85,10 +98,12 @@ def _jacobians(
     replay: Replay,
     points: Sequence[tuple[np.ndarray, float]],
     free: Sequence[int] = ALL_SCALES,
+    steps: np.ndarray = FD_STEPS,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """(residuals, Jacobian (V*J, len(free))) at each (theta, latency), in the ln-scales
-    ``free`` (indices into SCALE_KEYS; the others held), all replays batched."""
-    eye = np.diag(FD_STEPS)
+    ``free`` (indices into SCALE_KEYS; the others held), all replays batched; central
+    differences of ``steps`` (ln-scale)."""
+    eye = np.diag(steps)
     per_point = 1 + 2 * len(free)
     devs = []
     for theta, latency in points:
@@ -100,7 +115,7 @@ def _jacobians(
     for i in range(len(points)):
         block = e[i * per_point : (i + 1) * per_point]
         columns = [
-            (block[1 + 2 * c] - block[2 + 2 * c]) / (2 * FD_STEPS[k]) for c, k in enumerate(free)
+            (block[1 + 2 * c] - block[2 + 2 * c]) / (2 * steps[k]) for c, k in enumerate(free)
         ]
         out.append((block[0], np.stack(columns, axis=1)))
     return out
@@ -245,11 +260,18 @@ def _uncertainty(
     # are at those latencies (the interval holds the fits at the adjacent steps)
     adjacent = [latencies[i] for i in (best - 1, best + 1) if 0 <= i < len(latencies)]
     between_ln = np.max([np.abs(thetas[x] - theta) for x in adjacent] or [0 * theta], axis=0)
+    # the log's floor: the shifts that raise the refitted SSR by SSR_TOLERANCE
+    ((r_wide, jac_wide),) = _jacobians(replay, [(theta, lat)], steps=TOLERANCE_STEPS)
+    used += JACOBIAN_REPLAYS
+    floor_ln = np.zeros(len(theta))
+    if np.all(np.isfinite(jac_wide)) and math.isfinite(_ssr(r_wide)):  # no diverged replay
+        inverse = np.diag(np.linalg.pinv(jac_wide.T @ jac_wide))
+        floor_ln = np.sqrt(SSR_TOLERANCE * _ssr(r_wide) * np.clip(inverse, 0.0, None))
     widths = {}
     for k, key in enumerate(SCALE_KEYS):
         scale = math.exp(theta[k])
         # a half-width in ln-scale, as an absolute half-width of the scale (the wider side)
-        w = COVERAGE * math.hypot(se_ln[k], spread_ln[k]) + between_ln[k]
+        w = max(COVERAGE * math.hypot(se_ln[k], spread_ln[k]) + between_ln[k], floor_ln[k])
         widths[key] = scale * (math.exp(w) - 1.0)
         if abs(theta[k]) >= math.log(BOUND) - 1e-9:  # at the search's bound: not identified
             widths[key] = max(widths[key], scale)

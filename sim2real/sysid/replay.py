@@ -9,6 +9,20 @@ logged ones.
 
 Many servo deviations (sim/servo.py ``ServoDeviation``: kp, kv, damping and
 friction scales, extra latency) are replayed at once as mujoco.batch per-simulation fields.
+
+The fit weighs each residual by how well the log can know it. Even the servos that
+made a log do not replay it exactly: a reading is taken at an instant the host knows
+only roughly (the servo samples somewhere inside the read; the virtual chain's replies
+land up to a physics step off the host's clock; a USB adapter adds jitter of its own),
+so a joint moving at v rad/s is off by about v times ``TIMING_SIGMA_S``, and ticks and
+the contacts' small divergences add ``READ_SIGMA_RAD`` at any speed. So each residual's
+variance is ``READ_SIGMA_RAD² + (v TIMING_SIGMA_S)²``, v from the logged positions,
+and the fit minimises the weighted sum (weights scaled to a mean of 1, so that the
+weighted RMSE is still in radians): slow and reversing joints, where friction shows,
+count more than fast swings, whose error is mostly timing. Both sigmas were measured,
+not guessed: replaying the virtual chain's 20 s logs of three rigs
+(hardware/servo_deviations/d1-d3) with their true servos and regressing the squared
+error on v² gives 0.11-0.15 deg and 1.4-2.1 ms. Nothing here has touched a real servo.
 """
 
 from __future__ import annotations
@@ -26,6 +40,10 @@ from sim2real.sysid.telemetry import Telemetry
 
 #: cycles whose state read took longer than this [s] (retries) are left out of the RMSE
 MAX_READ_S = 0.010
+#: how well the host knows the instant a servo sampled its position [s] (module doc)
+TIMING_SIGMA_S = 0.0015
+#: a reading's error at rest [rad]: whole ticks and unmodelled effects (module doc)
+READ_SIGMA_RAD = math.radians(0.13)
 
 
 class Replay:
@@ -37,6 +55,8 @@ class Replay:
         n_sims: the most deviations one call replays.
         threads: MuJoCo worker threads (0: all CPUs).
         settle_s: time at rest in the home pose before the first cycle [s].
+        timing_s: sigma of the sample instant [s] the residuals' weights assume (0:
+            every residual weighs the same).
     """
 
     def __init__(
@@ -46,6 +66,7 @@ class Replay:
         n_sims: int,
         threads: int = 0,
         settle_s: float = 1.0,
+        timing_s: float = TIMING_SIGMA_S,
     ) -> None:
         scene = character.scene
         missing = [j for j in telemetry.joint_names if j not in scene.joint_names]
@@ -84,6 +105,7 @@ class Replay:
         self.control, self.samples = _timeline(telemetry, self.columns, home, self.dt, settle_s)
         self.valid = telemetry.read <= MAX_READ_S
         self.quantum = 2.0 * math.pi / 4096
+        self.sqrt_weights = np.sqrt(_weights(telemetry, self.valid, timing_s))
 
     def positions(self, deviations: Sequence[ServoDeviation], ticks: bool = True) -> np.ndarray:
         """(n, T, J) simulated joint readings [rad] for each deviation.
@@ -111,15 +133,29 @@ class Replay:
         q = record[:, self.samples][:, :, self._qpos_adr]
         return quantize(q, self.quantum) if ticks else q
 
-    def errors(self, deviations: Sequence[ServoDeviation], ticks: bool = True) -> np.ndarray:
-        """(n, V, J) simulated minus logged positions [rad] on the V cycles the RMSE uses."""
-        error = self.positions(deviations, ticks) - self.telemetry.positions[None]
-        return error[:, self.valid]
+    def errors(
+        self, deviations: Sequence[ServoDeviation], ticks: bool = True, weighted: bool = True
+    ) -> np.ndarray:
+        """(n, V, J) simulated minus logged positions [rad] on the V cycles the RMSE uses,
+        each times the square root of its weight (module doc) unless not ``weighted``."""
+        error = (self.positions(deviations, ticks) - self.telemetry.positions[None])[:, self.valid]
+        return error * self.sqrt_weights[None] if weighted else error
 
-    def rmse(self, deviations: Sequence[ServoDeviation]) -> np.ndarray:
-        """(n,) RMSE [rad] between simulated and logged positions, over every joint."""
-        out = np.sqrt(np.mean(self.errors(deviations) ** 2, axis=(1, 2)))
+    def rmse(self, deviations: Sequence[ServoDeviation], weighted: bool = True) -> np.ndarray:
+        """(n,) RMSE [rad] between simulated and logged positions, over every joint: the
+        weighted one the fit minimises, or the plain one (``weighted=False``) to report."""
+        out = np.sqrt(np.mean(self.errors(deviations, weighted=weighted) ** 2, axis=(1, 2)))
         return np.where(np.isfinite(out), out, np.inf)
+
+
+def _weights(telemetry: Telemetry, valid: np.ndarray, timing_s: float) -> np.ndarray:
+    """(V, J) weight of each residual, 1 / (READ_SIGMA_RAD² + (v timing_s)²), scaled to
+    a mean of 1; v [rad/s] is the logged positions' rate of change."""
+    if len(telemetry.t) < 2 or timing_s <= 0.0:
+        return np.ones((int(valid.sum()), telemetry.positions.shape[1]))
+    speed = np.gradient(telemetry.positions, telemetry.t, axis=0)[valid]
+    weights = 1.0 / (READ_SIGMA_RAD**2 + (speed * timing_s) ** 2)
+    return weights / weights.mean()
 
 
 def _timeline(

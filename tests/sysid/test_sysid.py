@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import mujoco
+import numpy as np
 import pytest
 
 from sim2real.cli import main
@@ -15,6 +16,7 @@ from sim2real.sim.character import load_character
 from sim2real.sim.servo import ServoDeviation, load_servo_params, load_servo_uncertainty
 from sim2real.sysid import FIT_KEYS, Replay, fit, load_telemetry
 from sim2real.sysid.refine import refine
+from sim2real.sysid.replay import READ_SIGMA_RAD, TIMING_SIGMA_S
 from tests.sim.conftest import HIDDEN, SETTLE_S
 from tests.sysid.conftest import KV_RIG
 
@@ -40,7 +42,29 @@ def test_the_fit_recovers_the_hidden_parameters(hidden_log: Path) -> None:
     assert got.kp_scale == pytest.approx(0.7, rel=0.15)
     assert got.latency_s == pytest.approx(0.02, rel=0.15)
     assert result.rmse_after < 0.1 * result.rmse_before
-    assert replay.rmse([got])[0] == pytest.approx(result.rmse_after)  # what it reports
+    # what it reports: the plain RMSE (the fit minimises the timing-weighted one)
+    assert replay.rmse([got], weighted=False)[0] == pytest.approx(result.rmse_after)
+
+
+def test_the_residuals_weigh_slow_joints_more_than_fast_ones(hidden_log: Path) -> None:
+    """A reading's error from an unknown sample instant grows with the joint's speed, so
+    a residual weighs 1 / (sigma_0² + (v sigma_t)²), scaled to a mean of 1."""
+    telemetry = load_telemetry(hidden_log)
+    replay = Replay(load_character("spider"), telemetry, 2, settle_s=SETTLE_S)
+    weights = replay.sqrt_weights**2
+    speed = np.abs(np.gradient(telemetry.positions, telemetry.t, axis=0))[replay.valid]
+    assert weights.shape == speed.shape and weights.mean() == pytest.approx(1.0)
+    slow, fast = speed < np.quantile(speed, 0.2), speed > np.quantile(speed, 0.8)
+    assert weights[slow].mean() > 2.0 * weights[fast].mean()
+    ratio = weights.ravel()[0] / weights.ravel()[1]
+    variance = READ_SIGMA_RAD**2 + (speed.ravel()[:2] * TIMING_SIGMA_S) ** 2
+    assert ratio == pytest.approx(variance[1] / variance[0])
+    plain = Replay(load_character("spider"), telemetry, 2, settle_s=SETTLE_S, timing_s=0.0)
+    assert np.all(plain.sqrt_weights == 1.0)
+    nominal = ServoDeviation()
+    errors = replay.errors([nominal], weighted=False)
+    assert np.allclose(replay.errors([nominal]), errors * replay.sqrt_weights)
+    assert replay.rmse([nominal], weighted=False)[0] == pytest.approx(math.sqrt(np.mean(errors**2)))
 
 
 def test_the_refinement_recovers_kv_and_an_uncertainty_that_covers_the_truth(
