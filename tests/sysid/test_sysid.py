@@ -15,7 +15,13 @@ from sim2real.errors import ConfigError
 from sim2real.sim.character import load_character
 from sim2real.sim.servo import ServoDeviation, load_servo_params, load_servo_uncertainty
 from sim2real.sysid import FIT_KEYS, Replay, fit, load_telemetry
-from sim2real.sysid.refine import refine
+from sim2real.sysid.refine import (
+    SCALE_KEYS,
+    SSR_TOLERANCE,
+    TOLERANCE_STEPS,
+    _jacobians,
+    refine,
+)
 from sim2real.sysid.replay import READ_SIGMA_RAD, TIMING_SIGMA_S
 from tests.sim.conftest import HIDDEN, SETTLE_S
 from tests.sysid.conftest import KV_RIG
@@ -86,6 +92,13 @@ def test_the_refinement_recovers_kv_and_an_uncertainty_that_covers_the_truth(
         assert half <= (truth if key == "friction_scale" else 0.2 * truth), key
     assert width.latency_s >= replay.dt  # latency is whole physics steps
     assert refined.rmse < 0.1 * replay.rmse([ServoDeviation()])[0]
+    # no half-width below the shift that raises the refitted SSR by SSR_TOLERANCE
+    theta = np.log([getattr(got, key) for key in SCALE_KEYS])
+    ((r, jac),) = _jacobians(replay, [(theta, got.latency_s)], steps=TOLERANCE_STEPS)
+    floor_ln = np.sqrt(SSR_TOLERANCE * float(r @ r) * np.diag(np.linalg.pinv(jac.T @ jac)))
+    for k, key in enumerate(SCALE_KEYS):
+        floor = getattr(got, key) * (math.exp(floor_ln[k]) - 1.0)
+        assert getattr(width, key) >= floor * (1 - 1e-9) and floor > 0.0, key
 
 
 def test_a_log_without_the_timing_columns_is_refused(tmp_path: Path) -> None:
