@@ -89,7 +89,7 @@ class AdaptSettings:
     policy: Path
     rig: Path
     out: Path
-    iterations: int = 1000
+    iterations: int = 2000
     sysid_iterations: int = 200
     seed: int = 0
     t_initial: float = 0.2

@@ -50,8 +50,8 @@ def register(sub: SubParsers) -> None:
     adapt.add_argument(
         "--iterations",
         type=positive_int,
-        default=1000,
-        help="fine-tune iterations (default 1000: about 8 minutes on 2 cores, on the task's "
+        default=2000,
+        help="fine-tune iterations (default 2000: about 6 minutes on 2 cores, on the task's "
         "[randomize] fit_copies copies around the fit); the schedule cools from --t-initial "
         "to the task's t_final in them",
     )
