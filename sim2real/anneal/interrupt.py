@@ -33,7 +33,9 @@ INTERRUPTIBLE = "interruptible"
 def install_stop(stop: StopRequest, out: Path) -> Callable[[], None]:
     """Handle STOP_SIGNALS with ``stop``; returns what restores the old handlers.
 
-    Off the main thread (where Python cannot set handlers) nothing is installed.
+    Off the main thread (where Python cannot set handlers) nothing is installed. A
+    signal the process was told to ignore stays ignored: ``nohup sim2real anneal ...``
+    goes on when its terminal hangs up.
     """
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
@@ -48,7 +50,11 @@ def install_stop(stop: StopRequest, out: Path) -> Callable[[], None]:
         if stop.phase == INTERRUPTIBLE:
             raise KeyboardInterrupt  # Interruptible catches it
 
-    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    previous = {
+        s: signal.signal(s, handler)
+        for s in STOP_SIGNALS
+        if signal.getsignal(s) is not signal.SIG_IGN
+    }
 
     def restore() -> None:
         for sig, old in previous.items():

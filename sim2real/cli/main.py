@@ -107,7 +107,8 @@ class Terminated(KeyboardInterrupt):
 @contextlib.contextmanager
 def _terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM and SIGHUP raise ``Terminated`` while a command runs (anneal and deploy
-    install their own handlers inside, which take precedence until they restore these)."""
+    install their own handlers inside, which take precedence until they restore these);
+    one the process was told to ignore (``nohup``: SIGHUP) stays ignored."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -115,7 +116,11 @@ def _terminate_as_interrupt() -> Iterator[None]:
     def raise_terminated(signum: int, frame: object) -> None:
         raise Terminated(signum)
 
-    previous = {s: signal.signal(s, raise_terminated) for s in (signal.SIGTERM, signal.SIGHUP)}
+    previous = {
+        s: signal.signal(s, raise_terminated)
+        for s in (signal.SIGTERM, signal.SIGHUP)
+        if signal.getsignal(s) is not signal.SIG_IGN
+    }
     try:
         yield
     finally:

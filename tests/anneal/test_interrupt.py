@@ -197,6 +197,22 @@ def test_a_signal_cuts_a_slow_on_end_short_with_the_files_written(tmp_path: Path
     assert (tmp_path / "run/policy.json").is_file()
 
 
+def test_a_signal_the_process_ignores_stays_ignored(tmp_path: Path) -> None:
+    """``nohup sim2real anneal``: SIGHUP was ignored before the run, and stays so."""
+    outer = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        stop = StopRequest()
+        restore = install_stop(stop, tmp_path / "run")
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL  # the others count
+        os.kill(os.getpid(), signal.SIGHUP)
+        assert not stop.requested
+        restore()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, outer)
+
+
 def test_interruptible_lets_other_interrupts_through() -> None:
     with pytest.raises(KeyboardInterrupt), Interruptible(StopRequest()):
         raise KeyboardInterrupt  # no stop was requested: not ours to swallow

@@ -210,7 +210,30 @@ def test_a_command_without_its_own_handlers_unwinds_on_sigterm_and_sighup(
             unwound.append(True)
 
     monkeypatch.setattr("sim2real.bench.run_bench", bench_that_is_stopped)
-    assert main(["bench", "--models", "spider"]) == 128 + signum
-    assert unwound == [True]
-    assert f"stopped by {signal.Signals(signum).name}" in capsys.readouterr().err
-    assert signal.getsignal(signum) is signal.SIG_DFL  # handlers restored after the command
+    outer = signal.signal(signum, signal.SIG_DFL)  # as a shell starts it (not under nohup)
+    try:
+        assert main(["bench", "--models", "spider"]) == 128 + signum
+        assert unwound == [True]
+        assert f"stopped by {signal.Signals(signum).name}" in capsys.readouterr().err
+        assert signal.getsignal(signum) is signal.SIG_DFL  # restored after the command
+    finally:
+        signal.signal(signum, outer)
+
+
+def test_a_hangup_the_process_ignores_stays_ignored(monkeypatch) -> None:
+    """Under ``nohup`` (SIGHUP ignored) a command goes on when its terminal hangs up."""
+    finished = []
+
+    def bench_that_hears_a_hangup(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGHUP)
+        finished.append(True)
+        return {"hung up": False}
+
+    monkeypatch.setattr("sim2real.bench.run_bench", bench_that_hears_a_hangup)
+    outer = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        assert main(["bench", "--models", "spider", "--json"]) == 0
+        assert finished == [True]
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, outer)
