@@ -34,8 +34,9 @@ def install_stop(stop: StopRequest, out: Path) -> Callable[[], None]:
     """Handle STOP_SIGNALS with ``stop``; returns what restores the old handlers.
 
     Off the main thread (where Python cannot set handlers) nothing is installed. A
-    signal the process was told to ignore stays ignored: ``nohup sim2real anneal ...``
-    goes on when its terminal hangs up.
+    hangup the process was told to ignore stays ignored: ``nohup sim2real anneal ...``
+    goes on when its terminal hangs up. (SIGINT and SIGTERM always count: a shell starts
+    background jobs with SIGINT ignored, and ``kill -INT`` must still stop them well.)
     """
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
@@ -50,17 +51,19 @@ def install_stop(stop: StopRequest, out: Path) -> Callable[[], None]:
         if stop.phase == INTERRUPTIBLE:
             raise KeyboardInterrupt  # Interruptible catches it
 
-    previous = {
-        s: signal.signal(s, handler)
-        for s in STOP_SIGNALS
-        if signal.getsignal(s) is not signal.SIG_IGN
-    }
+    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS if not nohup(s)}
 
     def restore() -> None:
         for sig, old in previous.items():
             signal.signal(sig, old)
 
     return restore
+
+
+def nohup(signum: int) -> bool:
+    """Whether ``signum`` is a hangup the process was started ignoring (``nohup``)."""
+    hangup = getattr(signal, "SIGHUP", None)
+    return signum == hangup and signal.getsignal(signum) is signal.SIG_IGN
 
 
 def _say(line: str) -> None:

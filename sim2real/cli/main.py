@@ -108,7 +108,7 @@ class Terminated(KeyboardInterrupt):
 def _terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM and SIGHUP raise ``Terminated`` while a command runs (anneal and deploy
     install their own handlers inside, which take precedence until they restore these);
-    one the process was told to ignore (``nohup``: SIGHUP) stays ignored."""
+    a hangup the process was told to ignore (``nohup``) stays ignored."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -116,10 +116,12 @@ def _terminate_as_interrupt() -> Iterator[None]:
     def raise_terminated(signum: int, frame: object) -> None:
         raise Terminated(signum)
 
+    from sim2real.anneal.interrupt import nohup
+
     previous = {
         s: signal.signal(s, raise_terminated)
         for s in (signal.SIGTERM, signal.SIGHUP)
-        if signal.getsignal(s) is not signal.SIG_IGN
+        if not nohup(s)
     }
     try:
         yield

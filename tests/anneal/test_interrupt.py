@@ -198,19 +198,23 @@ def test_a_signal_cuts_a_slow_on_end_short_with_the_files_written(tmp_path: Path
 
 
 def test_a_signal_the_process_ignores_stays_ignored(tmp_path: Path) -> None:
-    """``nohup sim2real anneal``: SIGHUP was ignored before the run, and stays so."""
-    outer = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    """``nohup sim2real anneal``: SIGHUP was ignored before the run, and stays so; a
+    SIGINT ignored (as a shell starts background jobs) still stops it."""
+    outer = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGHUP, signal.SIGINT)}
     try:
         stop = StopRequest()
         restore = install_stop(stop, tmp_path / "run")
         assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
-        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL  # the others count
         os.kill(os.getpid(), signal.SIGHUP)
         assert not stop.requested
+        os.kill(os.getpid(), signal.SIGINT)
+        assert stop.requested and stop.signal_name == "SIGINT"
         restore()
         assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
-        signal.signal(signal.SIGHUP, outer)
+        for sig, handler in outer.items():
+            signal.signal(sig, handler)
 
 
 def test_interruptible_lets_other_interrupts_through() -> None:
