@@ -186,7 +186,7 @@ def adapt(
             "iterations": summary.result.iterations,
             "t_initial": settings.t_initial,
             "randomize": settings.randomize,
-            "amplitude_limit": _amplitude_limit(settings),
+            "amplitude_limit": load_policy(policy_file).provenance.get("amplitude_limit"),
             "effort_penalty": settings.effort_penalty,
             "effort_free": settings.effort_free,
             "initial_fitness": summary.initial_fitness,

@@ -250,14 +250,15 @@ class FrequencyDomainController:
                 f"FDC params use f = {frequency} Hz but the controller is fixed at "
                 f"{self.frequency_hz} Hz"
             )
-        limit = self.amplitude_limit * (self.joint_range[:, 1] - self.joint_range[:, 0])
-        over = np.flatnonzero(np.any(amplitude > limit[:, None] + 1e-12, axis=1))
+        limit = self.space.upper[self._slices["amplitude"]].reshape(n_j, n_k)  # the bounds
+        over = np.flatnonzero(np.any(amplitude > limit + 1e-12, axis=1))
         if len(over):
             j = int(over[0])
             raise PolicyMismatchError(
                 f"FDC amplitude {amplitude[j].max():.4g} rad of joint {self.joint_names[j]!r} "
                 f"is above the controller's amplitude_limit {self.amplitude_limit} of its "
-                f"range ({limit[j]:.4g} rad); run with --amplitude-limit as large as the policy's"
+                f"range ({limit[j, 0]:.4g} rad); run with --amplitude-limit as large as the "
+                "policy's"
             )
         parts = [offset, amplitude.ravel(), phase.ravel()]
         if self.anneal_frequency:

@@ -119,7 +119,8 @@ def fit(
         on_stage: called with "refine" and "friction profile" as those stages begin.
     """
     started = time.monotonic()
-    nominal = float(replay.rmse([ServoDeviation()])[0])
+    weighted, plain = replay.rmse_both([ServoDeviation()])
+    nominal, before = float(weighted[0]), float(plain[0])
     if not math.isfinite(nominal):
         raise ConfigError("the nominal replay diverged: is this telemetry from this rig?")
     wide = math.log(4.0)
@@ -172,14 +173,13 @@ def fit(
         evaluations += profile.evaluations
         fitted, rmse = profile.deviation, profile.rmse
         uncertainty = profile.widen(fitted, uncertainty)
-    before = replay.rmse([ServoDeviation()], weighted=False)[0]
-    after = replay.rmse([fitted], weighted=False)[0]
-    evaluations += 2
+    after = float(replay.rmse([fitted], weighted=False)[0])
+    evaluations += 1
     return SysidResult(
         fitted=fitted,
         uncertainty=uncertainty,
-        rmse_before=float(before),
-        rmse_after=float(after),
+        rmse_before=before,
+        rmse_after=after,
         evaluations=evaluations,
         iterations=len(stages) * per_stage,
         seconds=time.monotonic() - started,

@@ -144,8 +144,18 @@ class Replay:
     def rmse(self, deviations: Sequence[ServoDeviation], weighted: bool = True) -> np.ndarray:
         """(n,) RMSE [rad] between simulated and logged positions, over every joint: the
         weighted one the fit minimises, or the plain one (``weighted=False``) to report."""
-        out = np.sqrt(np.mean(self.errors(deviations, weighted=weighted) ** 2, axis=(1, 2)))
-        return np.where(np.isfinite(out), out, np.inf)
+        return _rms(self.errors(deviations, weighted=weighted))
+
+    def rmse_both(self, deviations: Sequence[ServoDeviation]) -> tuple[np.ndarray, np.ndarray]:
+        """(weighted, plain) ``rmse`` of each deviation, from one replay."""
+        plain = self.errors(deviations, weighted=False)
+        return _rms(plain * self.sqrt_weights[None]), _rms(plain)
+
+
+def _rms(errors: np.ndarray) -> np.ndarray:
+    """(n,) root mean square of (n, V, J) errors; inf where a replay diverged."""
+    out = np.sqrt(np.mean(errors**2, axis=(1, 2)))
+    return np.where(np.isfinite(out), out, np.inf)
 
 
 def _weights(telemetry: Telemetry, valid: np.ndarray, timing_s: float) -> np.ndarray:
