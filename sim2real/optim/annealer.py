@@ -33,6 +33,9 @@ import numpy as np
 from sim2real.optim.schedule import Schedule
 from sim2real.optim.space import ParameterSpace
 
+#: iterations whose draws an annealer keeps (more than any look-ahead asks at once)
+DRAW_CACHE = 64
+
 
 @dataclass(frozen=True)
 class LogRow:
@@ -116,15 +119,26 @@ class Annealer:
         self.evaluations = 0
         self.started = False
         self._pending = 0
+        self._draw_cache: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
 
     # --- the move and acceptance draws of one iteration -------------------------------
 
     def _draws(self, iteration: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """Iteration ``iteration``'s moved parameters, their r and its acceptance number,
+        drawn once and kept while they may be asked again (ask, tell and the step
+        adaptation each need them; a generator's construction is most of their cost)."""
+        cached = self._draw_cache.get(iteration)
+        if cached is not None:
+            return cached
         key = [self.seed, iteration] if self.stream is None else [self.seed, self.stream, iteration]
         rng = np.random.default_rng(key)
         idx = rng.choice(self.space.size, size=self.schedule.moves_per_iteration, replace=False)
         r = rng.uniform(-1.0, 1.0, size=self.schedule.moves_per_iteration)
         u = float(rng.random())
+        if len(self._draw_cache) >= DRAW_CACHE:
+            self._draw_cache.clear()
+        idx.flags.writeable = r.flags.writeable = False
+        self._draw_cache[iteration] = (idx, r, u)
         return idx, r, u
 
     def temperature_of(self, iteration: int) -> float:
