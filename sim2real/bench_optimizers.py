@@ -23,7 +23,13 @@ The variants (a registry: add one with a name and a ``Variant`` function):
   4,000 episodes of the spider (``cma`` is still exploring when the budget ends);
 - ``adaptive``: the single chain of ``anneal`` with step factors per parameter group that
   hold a 25 % acceptance (optim/adaptive.py, ``anneal --optimizer adaptive``);
-  ``adaptive-0.4`` holds 40 % (Corana's band), which measured worse on the spider.
+  ``adaptive-0.4`` holds 40 % (Corana's band), which measured worse on the spider;
+  ``-floor1``: the factors never below 1, the paper's steps (``--step-floor 1``);
+- ``adaptive-floor1-lookahead``: that chain with ``anneal``'s default look-ahead (one
+  candidate per core, up to 4), as ``anneal --optimizer adaptive --step-floor 1`` runs it;
+- ``chains8-adaptive`` / ``chains8-adaptive-floor1``: 8 adapting chains in lockstep;
+- ``batch8-adaptive-floor1``: the batch scheme (optim/chains.py): one annealing chain
+  that tries 8 candidates per iteration, the best of them put to the Metropolis test.
 """
 
 from __future__ import annotations
@@ -137,10 +143,14 @@ def cma(popsize: int = 16, sigma0: float = 0.25, bound_phases: bool = False) -> 
     return build
 
 
+#: the look-ahead of ``anneal``'s default ``--candidates`` (cli/anneal.py): up to 4, one
+#: per core
+LOOK_AHEAD = max(1, min(os.cpu_count() or 1, 4))
+
 #: the bench's optimizers, by name, in the order they run and are reported
 OPTIMIZERS: dict[str, Variant] = {
     "anneal": one_chain(1),
-    "anneal-lookahead": one_chain(max(1, min(os.cpu_count() or 1, 4))),
+    "anneal-lookahead": one_chain(LOOK_AHEAD),
     "chains8": chains(8),
     "cma": cma(16),
     "cma-sigma0.1": cma(16, 0.1),
@@ -151,6 +161,8 @@ OPTIMIZERS: dict[str, Variant] = {
     "chains8-adaptive": chains(8, adaptation=StepAdaptation()),
     "adaptive-floor1": one_chain(1, StepAdaptation(min_factor=1.0)),
     "chains8-adaptive-floor1": chains(8, adaptation=StepAdaptation(min_factor=1.0)),
+    "adaptive-floor1-lookahead": one_chain(LOOK_AHEAD, StepAdaptation(min_factor=1.0)),
+    "batch8-adaptive-floor1": chains(8, "batch", StepAdaptation(min_factor=1.0)),
 }
 
 

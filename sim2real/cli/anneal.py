@@ -163,11 +163,13 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
     )
     par.add_argument(
         "--scheme",
-        choices=("independent", "tempering"),
+        choices=("independent", "tempering", "batch"),
         default="independent",
         help="independent: every --exchange-every iterations all chains adopt the best state "
         "found; tempering: chains run at temperatures up to --ladder times the schedule's "
-        "and neighbours swap states by the Metropolis rule (default independent)",
+        "and neighbours swap states by the Metropolis rule; batch: one chain trying K "
+        "candidates per iteration from one shared state, the best of them put to the "
+        "Metropolis test (default independent)",
     )
     par.add_argument(
         "--exchange-every",

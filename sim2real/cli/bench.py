@@ -63,9 +63,14 @@ def register_optimizers(sub: SubParsers) -> None:
         "anneal-lookahead: the same with up to 4 candidates at once (the budget ends before "
         "its schedule does); chains8: 8 independent chains, schedule ending at the budget; "
         "cma: CMA-ES (pip install 'sim2real[cma]'), popsize 16, sigma0 a quarter of each "
-        "bound, whole generations; cma-sigma0.1: sigma0 a tenth; adaptive: the one chain "
-        "with step sizes per parameter group adapted to a 25 % acceptance (adaptive-0.4: "
-        "40 %). Ctrl-C stops after the batch in flight and reports the runs so far.",
+        "bound, whole generations; cma-sigma0.1: sigma0 a tenth (-bounded-phases: the "
+        "phases boxed, not wrapped); adaptive: the one chain with step sizes per parameter "
+        "group adapted to a 25 % acceptance (adaptive-0.4: 40 %; -floor1: never below the "
+        "paper's steps, `anneal --optimizer adaptive --step-floor 1`); "
+        "adaptive-floor1-lookahead: that chain with anneal's default look-ahead, the option "
+        "that beats CMA-ES at equal episodes and wall time; chains8-adaptive-floor1: 8 "
+        "such chains in lockstep. Ctrl-C stops after the batch in flight and reports the "
+        "runs so far.",
     )
     opt.add_argument("--character", default="spider", help="the character (default spider)")
     opt.add_argument(

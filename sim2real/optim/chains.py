@@ -11,12 +11,17 @@ chains share what they found, by one of two schemes:
   schedule's T, the hottest at ``ladder`` times it); neighbouring chains swap
   their states with the Metropolis probability
   ``min(1, exp((f_j - f_i) * (1/T_i - 1/T_j) / s))``, so good states sink to the
-  cold chains while hot ones keep exploring.
+  cold chains while hot ones keep exploring;
+- ``batch``: one annealing chain that tries K candidates per iteration. Every chain
+  proposes its move from the one shared current state; the best of the K candidates is
+  put to the Metropolis test against that state (with its own random number), and every
+  chain moves to it if it passes. Each chain also applies the test to its own candidate,
+  which only feeds its step adaptation and the best seen (``exchange_every`` is unused).
 
-Chain k draws its moves from ``default_rng([seed, k, i])`` and exchange n from
-``default_rng([seed, EXCHANGE_STREAM, n])``: the run depends on the seed only, not
-on threads, engines or machines. ``ChainSet`` offers the Annealer's interface
-(ask/tell/stop/result/state/restore), so the run loop drives either.
+Chain k draws its moves from ``default_rng([seed, k, i])`` and exchange n (the batch
+scheme's test of iteration n) from ``default_rng([seed, EXCHANGE_STREAM, n])``: the run
+depends on the seed only, not on threads, engines or machines. ``ChainSet`` offers the
+Annealer's interface (ask/tell/stop/result/state/restore), so the run loop drives either.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from sim2real.optim.annealer import Annealer, AnnealResult, LogRow
 from sim2real.optim.schedule import Schedule
 from sim2real.optim.space import ParameterSpace
 
-SCHEMES = ("independent", "tempering")
+SCHEMES = ("independent", "tempering", "batch")
 #: the random stream of the exchanges (chains use streams 0 .. K-1)
 EXCHANGE_STREAM = 1_000_003
 
@@ -124,9 +129,12 @@ class ChainSet:
         ``accepted`` whether any chain moved, its candidate fitness the best candidate's.
         """
         fitness = np.asarray(fitness, dtype=np.float64).reshape(self.n_chains)
-        rows = [chain.tell(fitness[i : i + 1])[0] for i, chain in enumerate(self.chains)]
+        if self.scheme == "batch":
+            rows = self._tell_batch(fitness)
+        else:
+            rows = [chain.tell(fitness[i : i + 1])[0] for i, chain in enumerate(self.chains)]
         iteration = rows[0].iteration
-        if iteration > 0 and iteration % self.exchange_every == 0:
+        if self.scheme != "batch" and iteration > 0 and iteration % self.exchange_every == 0:
             self._exchange()
         return [
             LogRow(
@@ -138,6 +146,29 @@ class ChainSet:
                 candidate_fitness=float(np.max(fitness)),
             )
         ]
+
+    def _tell_batch(self, fitness: np.ndarray) -> list[LogRow]:
+        """The batch scheme's iteration (module docstring); the starts' evaluation leaves
+        every chain at the best start."""
+        first = self.chains[0]
+        started = first.started
+        iteration = first.iteration + 1
+        if started:
+            shared_x, shared_f = first.x.copy(), first.f
+            candidates = [chain.candidate(iteration) for chain in self.chains]
+        rows = [chain.tell(fitness[i : i + 1])[0] for i, chain in enumerate(self.chains)]
+        best = int(np.argmax(fitness))
+        if not started:
+            shared_x, shared_f = self.chains[best].x.copy(), float(fitness[best])
+        else:
+            delta = float(fitness[best]) - shared_f
+            u = float(np.random.default_rng([self.seed, EXCHANGE_STREAM, iteration]).random())
+            temperature = first.temperature_of(iteration)
+            if delta >= 0.0 or u < self.schedule.acceptance_probability(delta, temperature):
+                shared_x, shared_f = candidates[best], float(fitness[best])
+        for chain in self.chains:
+            chain.x, chain.f = shared_x.copy(), shared_f
+        return rows
 
     def _exchange(self) -> None:
         rng = np.random.default_rng([self.seed, EXCHANGE_STREAM, self.exchanges])

@@ -123,3 +123,40 @@ def test_a_run_is_pinned_bit_for_bit(scheme: str, fbest: str, swaps: int, digest
     assert len(rows) == 689 and chains.fbest.hex() == fbest
     assert chains.swaps_accepted == swaps
     assert hashlib.sha256(repr(fields).encode()).hexdigest() == digest
+
+
+def test_the_batch_scheme_is_one_chain_trying_k_candidates() -> None:
+    chains = _chains("batch")
+    starts = chains.ask()
+    chains.tell(_fitness(starts))
+    best_start = starts[int(np.argmax(_fitness(starts)))]
+    assert all(np.array_equal(chain.x, best_start) for chain in chains.chains)
+    went_down = False
+    while not chains.stop():
+        shared_x, shared_f = chains.chains[0].x.copy(), chains.chains[0].f
+        candidates = chains.ask()
+        fitness = _fitness(candidates)
+        chains.tell(fitness)
+        x, f = chains.chains[0].x, chains.chains[0].f
+        assert all(np.array_equal(c.x, x) and c.f == f for c in chains.chains)
+        best = int(np.argmax(fitness))
+        moved = not np.array_equal(x, shared_x)
+        assert (not moved and f == shared_f) or (
+            np.array_equal(x, candidates[best]) and f == fitness[best]
+        )
+        went_down |= moved and f < shared_f
+    # the Metropolis test passes a worse best candidate now and then (early, while hot)
+    assert went_down
+    assert chains.fbest > _fitness(np.zeros(N))[0] + 5.0
+    assert chains.evaluations == 4 * (chains.iteration + 1)
+
+
+def test_the_batch_scheme_is_deterministic_and_resumes_exactly() -> None:
+    whole, again = _run(_chains("batch")), _run(_chains("batch"))
+    assert whole.fbest == again.fbest and np.array_equal(whole.result().xbest, again.result().xbest)
+    first = _run(_chains("batch"), stop_at=60)
+    resumed = _chains("batch")
+    resumed.restore(json.loads(json.dumps(first.state())))
+    _run(resumed)
+    assert resumed.fbest == whole.fbest
+    assert np.array_equal(resumed.result().xbest, whole.result().xbest)
