@@ -16,7 +16,7 @@ chains share what they found, by one of two schemes:
   proposes its move from the one shared current state; the best of the K candidates is
   put to the Metropolis test against that state (with its own random number), and every
   chain moves to it if it passes. Each chain also applies the test to its own candidate,
-  which only feeds its step adaptation and the best seen (``exchange_every`` is unused).
+  which only feeds its step adaptation and the best seen (``exchange_every`` must be 1).
 
 Chain k draws its moves from ``default_rng([seed, k, i])`` and exchange n (the batch
 scheme's test of iteration n) from ``default_rng([seed, EXCHANGE_STREAM, n])``: the run
@@ -75,6 +75,11 @@ class ChainSet:
             raise ValueError("a ChainSet needs at least 2 chains; use Annealer for one")
         if exchange_every < 1 or ladder < 1.0:
             raise ValueError("exchange_every must be >= 1 and ladder >= 1")
+        if scheme == "batch" and exchange_every != 1:
+            raise ValueError(
+                "the batch scheme shares one state every iteration; drop exchange_every "
+                f"({exchange_every})"
+            )
         self.scheme, self.exchange_every, self.ladder = scheme, int(exchange_every), float(ladder)
         self.seed, self.schedule = int(seed), schedule
         # libm's pow (Python's **), not numpy's, which differs on AVX-512 CPUs (schedule.py)

@@ -79,6 +79,8 @@ def test_bad_settings_are_refused() -> None:
         ChainSet(SPACE, np.full(N, 0.3), SCHEDULE, 0, np.zeros((1, N)))
     with pytest.raises(ValueError, match="unknown scheme"):
         _chains("annealing")
+    with pytest.raises(ValueError, match="batch scheme shares one state every iteration"):
+        _chains("batch", exchange_every=5)
 
 
 @pytest.mark.parametrize(
