@@ -131,13 +131,15 @@ class ChainSet:
         """Fitness of the K candidates; returns one row for the lockstep iteration.
 
         The row's temperature is the coldest chain's, its fitness the best current one,
-        ``accepted`` whether any chain moved, its candidate fitness the best candidate's.
+        ``accepted`` whether any chain moved (batch: whether the shared state moved), its
+        candidate fitness the best candidate's.
         """
         fitness = np.asarray(fitness, dtype=np.float64).reshape(self.n_chains)
         if self.scheme == "batch":
-            rows = self._tell_batch(fitness)
+            rows, moved = self._tell_batch(fitness)
         else:
             rows = [chain.tell(fitness[i : i + 1])[0] for i, chain in enumerate(self.chains)]
+            moved = any(row.accepted for row in rows)
         iteration = rows[0].iteration
         if self.scheme != "batch" and iteration > 0 and iteration % self.exchange_every == 0:
             self._exchange()
@@ -147,14 +149,15 @@ class ChainSet:
                 temperature=rows[0].temperature,
                 fitness=self.f,
                 best_fitness=self.fbest,
-                accepted=any(row.accepted for row in rows),
+                accepted=moved,
                 candidate_fitness=float(np.max(fitness)),
             )
         ]
 
-    def _tell_batch(self, fitness: np.ndarray) -> list[LogRow]:
-        """The batch scheme's iteration (module docstring); the starts' evaluation leaves
-        every chain at the best start."""
+    def _tell_batch(self, fitness: np.ndarray) -> tuple[list[LogRow], bool]:
+        """The batch scheme's iteration (module docstring): the chains' rows and whether
+        the shared state moved; the starts' evaluation leaves every chain at the best
+        start."""
         first = self.chains[0]
         started = first.started
         iteration = first.iteration + 1
@@ -163,17 +166,19 @@ class ChainSet:
             candidates = [chain.candidate(iteration) for chain in self.chains]
         rows = [chain.tell(fitness[i : i + 1])[0] for i, chain in enumerate(self.chains)]
         best = int(np.argmax(fitness))
+        moved = True
         if not started:
             shared_x, shared_f = self.chains[best].x.copy(), float(fitness[best])
         else:
             delta = float(fitness[best]) - shared_f
             u = float(np.random.default_rng([self.seed, EXCHANGE_STREAM, iteration]).random())
             temperature = first.temperature_of(iteration)
-            if delta >= 0.0 or u < self.schedule.acceptance_probability(delta, temperature):
+            moved = delta >= 0.0 or u < self.schedule.acceptance_probability(delta, temperature)
+            if moved:
                 shared_x, shared_f = candidates[best], float(fitness[best])
         for chain in self.chains:
             chain.x, chain.f = shared_x.copy(), shared_f
-        return rows
+        return rows, moved
 
     def _exchange(self) -> None:
         rng = np.random.default_rng([self.seed, EXCHANGE_STREAM, self.exchanges])

@@ -138,7 +138,7 @@ def test_the_batch_scheme_is_one_chain_trying_k_candidates() -> None:
         shared_x, shared_f = chains.chains[0].x.copy(), chains.chains[0].f
         candidates = chains.ask()
         fitness = _fitness(candidates)
-        chains.tell(fitness)
+        (row,) = chains.tell(fitness)
         x, f = chains.chains[0].x, chains.chains[0].f
         assert all(np.array_equal(c.x, x) and c.f == f for c in chains.chains)
         best = int(np.argmax(fitness))
@@ -146,6 +146,9 @@ def test_the_batch_scheme_is_one_chain_trying_k_candidates() -> None:
         assert (not moved and f == shared_f) or (
             np.array_equal(x, candidates[best]) and f == fitness[best]
         )
+        # the row says whether the shared state passed the test (a pass onto an equal
+        # point is the only one that leaves it where it was)
+        assert row.accepted == moved or np.array_equal(candidates[best], shared_x)
         went_down |= moved and f < shared_f
     # the Metropolis test passes a worse best candidate now and then (early, while hot)
     assert went_down
