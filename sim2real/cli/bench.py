@@ -67,10 +67,11 @@ def register_optimizers(sub: SubParsers) -> None:
         "phases boxed, not wrapped); adaptive: the one chain with step sizes per parameter "
         "group adapted to a 25 % acceptance (adaptive-0.4: 40 %; -floor1: never below the "
         "paper's steps, `anneal --optimizer adaptive --step-floor 1`); "
-        "adaptive-floor1-lookahead: that chain with anneal's default look-ahead, the option "
-        "that beats CMA-ES at equal episodes and wall time; chains8-adaptive-floor1: 8 "
-        "such chains in lockstep. Ctrl-C stops after the batch in flight and reports the "
-        "runs so far.",
+        "adaptive-floor1-lookahead: that chain with anneal's default look-ahead (the best "
+        "fitness at equal episodes, but slower than CMA-ES on 2 cores); "
+        "chains8-adaptive-floor1: 8 such chains in lockstep; batch8-adaptive-floor1: "
+        "--scheme batch, one chain trying 8 candidates per iteration. Ctrl-C stops after "
+        "the batch in flight and reports the runs so far.",
     )
     opt.add_argument("--character", default="spider", help="the character (default spider)")
     opt.add_argument(
