@@ -158,24 +158,20 @@ class ChainSet:
         """The batch scheme's iteration (module docstring): the chains' rows and whether
         the shared state moved; the starts' evaluation leaves every chain at the best
         start."""
-        first = self.chains[0]
-        started = first.started
-        iteration = first.iteration + 1
-        if started:
-            shared_x, shared_f = first.x.copy(), first.f
-            candidates = [chain.candidate(iteration) for chain in self.chains]
+        first, best = self.chains[0], int(np.argmax(fitness))
+        started, iteration = first.started, first.iteration + 1
+        # what the best candidate was: before the chains' own tests move them
+        proposal = self.chains[best].candidate(iteration) if started else self.chains[best].x
+        shared_x, shared_f = first.x.copy(), first.f
         rows = [chain.tell(fitness[i : i + 1])[0] for i, chain in enumerate(self.chains)]
-        best = int(np.argmax(fitness))
-        moved = True
-        if not started:
-            shared_x, shared_f = self.chains[best].x.copy(), float(fitness[best])
-        else:
+        moved = True  # the starts: every chain takes the best one
+        if started:
             delta = float(fitness[best]) - shared_f
             u = float(np.random.default_rng([self.seed, EXCHANGE_STREAM, iteration]).random())
             temperature = first.temperature_of(iteration)
             moved = delta >= 0.0 or u < self.schedule.acceptance_probability(delta, temperature)
-            if moved:
-                shared_x, shared_f = candidates[best], float(fitness[best])
+        if moved:
+            shared_x, shared_f = proposal, float(fitness[best])
         for chain in self.chains:
             chain.x, chain.f = shared_x.copy(), shared_f
         return rows, moved
