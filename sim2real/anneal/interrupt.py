@@ -22,7 +22,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from sim2real.deploy.stop import STOP_SIGNALS, StopRequest
+from sim2real.deploy.stop import STOP_SIGNALS, StopRequest, nohup
 
 __all__ = ["STOP_SIGNALS", "Interruptible", "StopRequest", "install_stop"]
 
@@ -58,12 +58,6 @@ def install_stop(stop: StopRequest, out: Path) -> Callable[[], None]:
             signal.signal(sig, old)
 
     return restore
-
-
-def nohup(signum: int) -> bool:
-    """Whether ``signum`` is a hangup the process was started ignoring (``nohup``)."""
-    hangup = getattr(signal, "SIGHUP", None)
-    return signum == hangup and signal.getsignal(signum) is signal.SIG_IGN
 
 
 def _say(line: str) -> None:

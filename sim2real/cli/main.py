@@ -30,6 +30,7 @@ from sim2real.cli import (
     wrap_onnx,
 )
 from sim2real.cli.options import SubParsers, no_empty_out_left
+from sim2real.deploy.stop import nohup
 from sim2real.errors import ConfigError, PolicyMismatchError, Sim2RealError
 
 EXIT_USAGE = 2
@@ -115,8 +116,6 @@ def _terminate_as_interrupt() -> Iterator[None]:
 
     def raise_terminated(signum: int, frame: object) -> None:
         raise Terminated(signum)
-
-    from sim2real.anneal.interrupt import nohup
 
     previous = {
         s: signal.signal(s, raise_terminated)

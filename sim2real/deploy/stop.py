@@ -23,6 +23,12 @@ STOP_SIGNALS = tuple(
 )
 
 
+def nohup(signum: int) -> bool:
+    """Whether ``signum`` is a hangup the process was started ignoring (``nohup``)."""
+    hangup = getattr(signal, "SIGHUP", None)
+    return signum == hangup and signal.getsignal(signum) is signal.SIG_IGN
+
+
 class StopRequest:
     """Counts stop requests; remembers the first one's signal and the phase it came in.
 
