@@ -84,18 +84,63 @@ class AdaptiveAnnealer(Annealer):
         self.factors = np.ones(len(self.groups))
         self._moves = np.zeros(len(self.groups))
         self._accepted = np.zeros(len(self.groups))
+        #: (candidates before the update, the factors assumed past it) while a batch
+        #: asked past an update waits for its fitness
+        self._speculative: tuple[int, np.ndarray] | None = None
 
     def ask(self, n: int = 1) -> np.ndarray:
-        """As ``Annealer.ask``, but never past the next update (every ``window``-th
-        iteration): the candidates after it need its steps, so look-ahead still never
-        changes a run."""
-        if self.started:
-            n = min(int(n), self.adaptation.window - self.iteration % self.adaptation.window)
-        return super().ask(n)
+        """As ``Annealer.ask``; a batch that reaches the next update (every ``window``-th
+        iteration) is filled up to ``n`` with candidates of the iterations after it,
+        speculatively: built with the factors the update gives if every candidate before
+        it is rejected. ``tell`` keeps them only if that happened (then they are the very
+        candidates those iterations would build); otherwise they are thrown away, and
+        counted, like any look-ahead candidate. So look-ahead still never changes a run,
+        and a batch on n threads never leaves one idle at an update."""
+        if self._pending or not self.started:
+            return super().ask(n)  # the first evaluation, or the error of an ask too many
+        n = max(1, min(int(n), self.max_iterations - self.iteration))
+        before = min(n, self.adaptation.window - self.iteration % self.adaptation.window)
+        within = super().ask(before)
+        if before == n:
+            return within
+        moves = self._moves.copy()
+        for iteration in range(self.iteration + 1, self.iteration + before + 1):
+            np.add.at(moves, self._group_of[self._draws(iteration)[0]], 1.0)
+        factors = self._updated_factors(moves, self._accepted)
+        after = min(n - before, self.adaptation.window)
+        first = self.iteration + before + 1
+        current_k, self.step_k = self.step_k, self.base_k * factors[self._group_of]
+        try:
+            ahead = np.stack([self.candidate(first + j) for j in range(after)])
+        finally:
+            self.step_k = current_k
+        self._speculative = (before, factors)
+        self._pending = before + after
+        return np.concatenate([within, ahead])
 
     def tell(self, fitness: np.ndarray) -> list[LogRow]:
-        """As ``Annealer.tell``; at every ``window``-th iteration (the last one told, as
-        ``ask`` ensures) the factors change."""
+        """As ``Annealer.tell``; at every ``window``-th iteration the factors change. The
+        candidates asked past an update (``ask``) count as evaluated, and are told only
+        if every one before the update was rejected."""
+        speculative, self._speculative = self._speculative, None
+        if speculative is None:
+            return self._tell_within_window(fitness)
+        fitness = np.atleast_1d(np.asarray(fitness, dtype=np.float64))
+        if len(fitness) != self._pending:
+            raise ValueError(f"expected {self._pending} fitness values, got {len(fitness)}")
+        before, factors = speculative
+        self._pending = before
+        rows = self._tell_within_window(fitness[:before])
+        ahead = fitness[before:]
+        if any(row.accepted for row in rows) or not np.array_equal(self.factors, factors):
+            self.evaluations += len(ahead)  # built on a state or steps that did not come
+            return rows
+        self._pending = len(ahead)
+        return rows + self._tell_within_window(ahead)
+
+    def _tell_within_window(self, fitness: np.ndarray) -> list[LogRow]:
+        """``Annealer.tell`` of candidates that do not pass an update, then the update
+        if the last one told reached it."""
         rows = super().tell(fitness)
         for row in rows:
             if row.iteration == 0:
@@ -109,12 +154,17 @@ class AdaptiveAnnealer(Annealer):
             self._update()
         return rows
 
-    def _update(self) -> None:
+    def _updated_factors(self, moves: np.ndarray, accepted: np.ndarray) -> np.ndarray:
+        """The factors after an update with the window's ``moves`` and ``accepted`` per
+        group (the one computation ``_update`` and ``ask``'s speculation share)."""
         a = self.adaptation
-        moved = self._moves > 0
-        rate = np.divide(self._accepted, self._moves, out=np.zeros_like(self._moves), where=moved)
+        moved = moves > 0
+        rate = np.divide(accepted, moves, out=np.zeros_like(moves), where=moved)
         change = np.where(moved, np.exp(a.gain * (rate - a.target)), 1.0)
-        self.factors = np.clip(self.factors * change, a.min_factor, a.max_factor)
+        return np.clip(self.factors * change, a.min_factor, a.max_factor)
+
+    def _update(self) -> None:
+        self.factors = self._updated_factors(self._moves, self._accepted)
         self.step_k = self.base_k * self.factors[self._group_of]
         self._moves[:] = 0.0
         self._accepted[:] = 0.0

@@ -155,3 +155,44 @@ def test_step_floor_keeps_the_steps_at_least_the_papers(tmp_path) -> None:
     factors = json.loads((out / "checkpoint.json").read_text())["annealer"]["adaptation"]["factors"]
     assert min(factors) >= 1.0
     assert main([*run, "--quiet", "--out", str(tmp_path / "plain"), "--step-floor", "1"]) == 2
+
+
+@pytest.mark.parametrize(("candidates", "window"), [(2, 3), (4, 3), (7, 6)])
+def test_a_batch_reaching_an_update_is_filled_past_it_and_the_run_is_unchanged(
+    candidates: int, window: int
+) -> None:
+    """Every batch is full (but the last: a batch never passes two updates, so up to
+    window + 1 candidates), the rows are those of one candidate at a time, and the
+    candidates past an update that were thrown away are counted."""
+    settings = StepAdaptation(window=window)
+    one = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 11, X0, 600, settings)
+    rows_one = []
+    while not one.stop():
+        rows_one += one.tell(toy_fitness(one.ask(1)))
+    many = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 11, X0, 600, settings)
+    rows_many, sizes = [], []
+    while not many.stop():
+        batch = many.ask(candidates)
+        sizes.append(len(batch))
+        rows_many += many.tell(toy_fitness(batch))
+    assert rows_many == rows_one
+    assert np.array_equal(many.xbest, one.xbest) and many.factors.tolist() == one.factors.tolist()
+    # batches end short only where the run does (1 is the start's evaluation)
+    assert sizes[0] == 1 and all(size == candidates for size in sizes[1:-1])
+    assert many.evaluations == sum(sizes) > one.evaluations
+
+
+def test_candidates_past_an_update_are_dropped_when_one_before_it_is_accepted() -> None:
+    settings = StepAdaptation(window=5)
+    annealer = AdaptiveAnnealer(_space(), np.full(6, 0.2), SCHEDULE, 2, X0, 100, settings)
+    annealer.tell(np.zeros(len(annealer.ask(1))))
+    for _ in range(3):
+        annealer.tell(np.zeros(len(annealer.ask(1))))  # equal fitness: accepted
+    assert annealer.iteration == 3
+    factors = annealer.factors.copy()
+    batch = annealer.ask(4)  # iterations 4, 5 | 6, 7 past the update at 5
+    assert len(batch) == 4
+    rows = annealer.tell(np.array([1.0, -50.0, 2.0, 2.0]))  # 4 improves: accepted
+    assert [row.iteration for row in rows] == [4] and rows[0].accepted
+    assert annealer.iteration == 4 and annealer.evaluations == 1 + 3 + 4
+    assert np.array_equal(annealer.factors, factors)  # the update at 5 is still to come
