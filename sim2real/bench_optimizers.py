@@ -27,6 +27,9 @@ The variants (a registry: add one with a name and a ``Variant`` function):
   ``-floor1``: the factors never below 1, the paper's steps (``--step-floor 1``);
 - ``adaptive-floor1-lookahead``: that chain with ``anneal``'s default look-ahead (one
   candidate per core, up to 4), as ``anneal --optimizer adaptive --step-floor 1`` runs it;
+  ``-lookahead4``: 4 candidates at once whatever the cores (``--candidates 4``): on 2
+  cores each call simulates 2 episodes per thread, which halves the calls and the
+  threads' waits, at the cost of more thrown-away candidates;
 - ``chains8-adaptive`` / ``chains8-adaptive-floor1``: 8 adapting chains in lockstep;
 - ``batch8-adaptive-floor1``: the batch scheme (optim/chains.py): one annealing chain
   that tries 8 candidates per iteration, the best of them put to the Metropolis test.
@@ -162,17 +165,27 @@ OPTIMIZERS: dict[str, Variant] = {
     "adaptive-floor1": one_chain(1, StepAdaptation(min_factor=1.0)),
     "chains8-adaptive-floor1": chains(8, adaptation=StepAdaptation(min_factor=1.0)),
     "adaptive-floor1-lookahead": one_chain(LOOK_AHEAD, StepAdaptation(min_factor=1.0)),
+    "adaptive-floor1-lookahead4": one_chain(4, StepAdaptation(min_factor=1.0)),
     "batch8-adaptive-floor1": chains(8, "batch", StepAdaptation(min_factor=1.0)),
 }
 
 
 @dataclass
 class RunTrace:
-    """One optimizer's run with one seed: best fitness after each batch."""
+    """One optimizer's run with one seed: after each batch, the episodes so far, the best
+    fitness and the wall seconds since the run started."""
 
     episodes: list[int] = field(default_factory=list)
     best: list[float] = field(default_factory=list)
     seconds: float = 0.0
+    seconds_at: list[float] = field(default_factory=list)
+
+    def reached(self, fitness: float) -> tuple[int, float] | None:
+        """(episodes, wall seconds) when the best first reached ``fitness``; None: never."""
+        for episodes, best, seconds in zip(self.episodes, self.best, self.seconds_at, strict=True):
+            if best >= fitness:
+                return episodes, seconds
+        return None
 
 
 def run_one(
@@ -194,6 +207,7 @@ def run_one(
         optimizer.tell(fitness)
         trace.episodes.append(optimizer.evaluations * per_candidate)
         trace.best.append(float(optimizer.fbest))
+        trace.seconds_at.append(clock() - started)
         if should_stop():  # after the batch in flight: a run that started has one
             break
     trace.seconds = clock() - started
@@ -213,7 +227,10 @@ def bench_optimizers(
     """(the report ``--json`` prints, the traces the plot draws).
 
     The report: ``{"results": {NAME: {"best": [per seed], "mean": M, "episodes": [per
-    seed], "seconds": [per seed]}}}``, best training fitness and wall seconds. The runs
+    seed], "seconds": [per seed]}}}``, best training fitness and wall seconds; with a CMA-ES
+    variant among them, also ``"reference": {"optimizer": the cma* of the highest mean,
+    "fitness": its mean}`` and per optimizer ``"to_reference": {"episodes": [per seed],
+    "seconds": [per seed]}``, when its best first reached that fitness (null: never). The runs
     go seed by seed (seed 1 of every optimizer, then seed 2, ...), so that a change of
     load on a shared machine falls on every optimizer alike. A stop request
     (``should_stop``) ends the run in flight after its batch and reports the runs done so
@@ -263,7 +280,19 @@ def bench_optimizers(
             "episodes": [run.episodes[-1] for run in runs],
             "seconds": [round(run.seconds, 2) for run in runs],
         }
-    return {"results": results}, traces
+    report: dict[str, Any] = {"results": results}
+    baselines = {name: r["mean"] for name, r in results.items() if name.startswith("cma")}
+    if baselines:
+        reference = max(baselines, key=lambda name: baselines[name])
+        fitness = baselines[reference]
+        report["reference"] = {"optimizer": reference, "fitness": fitness}
+        for name, runs in traces.items():
+            reached = [run.reached(fitness) for run in runs]
+            results[name]["to_reference"] = {
+                "episodes": [None if r is None else r[0] for r in reached],
+                "seconds": [None if r is None else round(r[1], 2) for r in reached],
+            }
+    return report, traces
 
 
 def training_episodes(character: Character) -> int:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from sim2real.bench_optimizers import OPTIMIZERS, bench_optimizers
+from sim2real.bench_optimizers import OPTIMIZERS, RunTrace, bench_optimizers
 from sim2real.cli import main
 
 pytest.importorskip("cma")
@@ -24,10 +24,15 @@ TINY = ["--episodes", "40", "--episode-seconds", "0.2", "--seeds", "1"]
 def test_json_has_every_optimizer_at_the_budget(tmp_path: Path, capsys) -> None:
     assert main(["bench", "optimizers", *TINY, "--json", "--out", str(tmp_path)]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert set(report) == {"results"}
+    assert set(report) == {"results", "reference"}
     assert list(report["results"]) == list(OPTIMIZERS) and "cma" in report["results"]
+    reference = report["reference"]
+    cma_means = {n: r["mean"] for n, r in report["results"].items() if n.startswith("cma")}
+    assert reference["fitness"] == max(cma_means.values()) == cma_means[reference["optimizer"]]
     for name, figures in report["results"].items():
-        assert set(figures) == {"best", "mean", "episodes", "seconds"}, name
+        assert set(figures) == {"best", "mean", "episodes", "seconds", "to_reference"}, name
+        reached = figures["to_reference"]
+        assert (reached["episodes"][0] is None) == (figures["best"][0] < reference["fitness"])
         assert len(figures["best"]) == len(figures["episodes"]) == len(figures["seconds"]) == 1
         assert figures["mean"] == pytest.approx(figures["best"][0])
         assert 0 < figures["episodes"][0] <= 40
@@ -37,6 +42,13 @@ def test_json_has_every_optimizer_at_the_budget(tmp_path: Path, capsys) -> None:
     assert (tmp_path / "optimizers.png").stat().st_size > 0
     traces = json.loads((tmp_path / "optimizers.json").read_text())["traces"]
     assert traces["cma"][0]["episodes"] == [1, 17, 33]
+
+
+def test_a_run_reaches_a_fitness_at_its_first_batch_at_or_above_it() -> None:
+    trace = RunTrace(episodes=[1, 5, 9], best=[0.1, 0.4, 0.7], seconds_at=[0.5, 2.0, 3.5])
+    assert trace.reached(0.4) == (5, 2.0)
+    assert trace.reached(0.05) == (1, 0.5)
+    assert trace.reached(0.71) is None
 
 
 def test_a_stop_request_reports_the_runs_so_far() -> None:

@@ -156,7 +156,10 @@ def _write_out(args: argparse.Namespace, report: dict, traces: dict) -> None:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     runs = {
-        name: [{"episodes": r.episodes, "best": r.best, "seconds": r.seconds} for r in rs]
+        name: [
+            {"episodes": r.episodes, "best": r.best, "seconds": r.seconds, "at": r.seconds_at}
+            for r in rs
+        ]
         for name, rs in traces.items()
     }
     (out / "optimizers.json").write_text(json.dumps({**report, "traces": runs}) + "\n")
@@ -168,12 +171,28 @@ def _write_out(args: argparse.Namespace, report: dict, traces: dict) -> None:
 
 
 def _print_table(report: dict) -> None:
-    print(f"{'optimizer':<18} {'episodes':>13} {'mean best':>10} {'wall s':>12}  best per seed")
+    reference = report.get("reference")
+    print(
+        f"{'optimizer':<28} {'episodes':>13} {'mean best':>10} {'wall s':>12} "
+        f"{'to ref s':>12}  best per seed"
+    )
     for name, r in report["results"].items():
         episodes = f"{min(r['episodes']):,}-{max(r['episodes']):,}"
         seconds = f"{min(r['seconds']):.0f}-{max(r['seconds']):.0f}"
+        to_ref = "-"
+        if "to_reference" in r:
+            times = r["to_reference"]["seconds"]
+            reached = [t for t in times if t is not None]
+            to_ref = f"{len(reached)}/{len(times)}"
+            if reached:
+                to_ref += f" {min(reached):.0f}-{max(reached):.0f}"
         best = " / ".join(f"{b:.3f}" for b in r["best"])
-        print(f"{name:<18} {episodes:>13} {r['mean']:>10.4f} {seconds:>12}  {best}")
+        print(f"{name:<28} {episodes:>13} {r['mean']:>10.4f} {seconds:>12} {to_ref:>12}  {best}")
+    if reference is not None:
+        print(
+            f"to ref s: seeds whose best reached {reference['optimizer']}'s mean best "
+            f"({reference['fitness']:.4f}), and the wall seconds it took them"
+        )
 
 
 def run_bench_command(args: argparse.Namespace) -> int:
