@@ -67,11 +67,16 @@ def register_optimizers(sub: SubParsers) -> None:
         "phases boxed, not wrapped); adaptive: the one chain with step sizes per parameter "
         "group adapted to a 25 % acceptance (adaptive-0.4: 40 %; -floor1: never below the "
         "paper's steps, `anneal --optimizer adaptive --step-floor 1`); "
-        "adaptive-floor1-lookahead: that chain with anneal's default look-ahead (the best "
-        "fitness at equal episodes, but slower than CMA-ES on 2 cores); "
+        "adaptive-floor1-lookahead: that chain with anneal's default look-ahead (one "
+        "candidate per core: the best fitness at equal episodes, measured on 2 cores within "
+        "1 % of CMA-ES's wall time); adaptive-floor1-lookahead4: 4 candidates at once "
+        "(--candidates 4: CMA-ES's wall time on 2 cores); "
         "chains8-adaptive-floor1: 8 such chains in lockstep; batch8-adaptive-floor1: "
-        "--scheme batch, one chain trying 8 candidates per iteration. Ctrl-C stops after "
-        "the batch in flight and reports the runs so far.",
+        "--scheme batch, one chain trying 8 candidates per iteration. With a cma* variant "
+        "among them, the report also gives the strongest one's mean best as the reference "
+        "and, per optimizer and seed, the episodes and wall seconds its best took to reach "
+        "it (to_reference). Ctrl-C stops after the batch in flight and reports the runs so "
+        "far.",
     )
     opt.add_argument("--character", default="spider", help="the character (default spider)")
     opt.add_argument(
@@ -95,7 +100,11 @@ def register_optimizers(sub: SubParsers) -> None:
         "anneal-lookahead, chains8, cma, cma-sigma0.1, ...); an unknown name lists them",
     )
     add_threads(opt)
-    add_json(opt, 'print {"results": {NAME: {"best", "mean", "episodes", "seconds"}}}')
+    add_json(
+        opt,
+        'print {"results": {NAME: {"best", "mean", "episodes", "seconds", "to_reference"}}, '
+        '"reference": {"optimizer", "fitness"}} (the reference keys with a cma* run)',
+    )
     opt.add_argument(
         "--out",
         type=Path,
