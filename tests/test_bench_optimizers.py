@@ -44,6 +44,15 @@ def test_json_has_every_optimizer_at_the_budget(tmp_path: Path, capsys) -> None:
     assert traces["cma"][0]["episodes"] == [1, 17, 33]
 
 
+def test_the_table_says_how_many_seeds_reached_the_strongest_cma(capsys) -> None:
+    args = ["--episodes", "40", "--episode-seconds", "0.2", "--seeds", "1", "2"]
+    assert main(["bench", "optimizers", *args, "--optimizers", "cma", "anneal"]) == 0
+    out = capsys.readouterr().out
+    cma_row = next(line for line in out.splitlines() if line.startswith("cma "))
+    assert " 1/2 " in cma_row or " 2/2 " in cma_row  # a seed at or above the mean: >= 1
+    assert "reached cma's mean best" in out
+
+
 def test_a_run_reaches_a_fitness_at_its_first_batch_at_or_above_it() -> None:
     trace = RunTrace(episodes=[1, 5, 9], best=[0.1, 0.4, 0.7], seconds_at=[0.5, 2.0, 3.5])
     assert trace.reached(0.4) == (5, 2.0)
