@@ -190,7 +190,7 @@ class Annealer:
             _, _, u = self._draws(iteration)
             f_new = float(f_new)
             delta = f_new - self.f
-            accepted = delta >= 0.0 or u < self.schedule.acceptance_probability(delta, temperature)
+            accepted = self.schedule.accepts(delta, temperature, u)
             if accepted:
                 self.x = self.candidate(iteration)
                 self.f = f_new

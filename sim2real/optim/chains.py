@@ -169,7 +169,7 @@ class ChainSet:
             delta = float(fitness[best]) - shared_f
             u = float(np.random.default_rng([self.seed, EXCHANGE_STREAM, iteration]).random())
             temperature = first.temperature_of(iteration)
-            moved = delta >= 0.0 or u < self.schedule.acceptance_probability(delta, temperature)
+            moved = self.schedule.accepts(delta, temperature, u)
         if moved:
             shared_x, shared_f = proposal, float(fitness[best])
         for chain in self.chains:

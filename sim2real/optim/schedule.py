@@ -74,3 +74,8 @@ class Schedule:
         if delta >= 0.0:
             return 1.0
         return math.exp(delta / (temperature * self.fitness_scale))
+
+    def accepts(self, delta: float, temperature: float, u: float) -> bool:
+        """The Metropolis test: a change of fitness ``delta`` is kept if it is no worse, or
+        if the uniform number ``u`` falls below its acceptance probability."""
+        return delta >= 0.0 or u < self.acceptance_probability(delta, temperature)
