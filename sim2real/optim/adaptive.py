@@ -105,7 +105,7 @@ class AdaptiveAnnealer(Annealer):
             return within
         moves = self._moves.copy()
         for iteration in range(self.iteration + 1, self.iteration + before + 1):
-            np.add.at(moves, self._group_of[self._draws(iteration)[0]], 1.0)
+            self._count_groups(moves, iteration)
         factors = self._updated_factors(moves, self._accepted)
         after = min(n - before, self.adaptation.window)
         first = self.iteration + before + 1
@@ -145,14 +145,16 @@ class AdaptiveAnnealer(Annealer):
         for row in rows:
             if row.iteration == 0:
                 continue
-            idx, _, _ = self._draws(row.iteration)
-            groups = self._group_of[idx]
-            np.add.at(self._moves, groups, 1.0)
+            self._count_groups(self._moves, row.iteration)
             if row.accepted:
-                np.add.at(self._accepted, groups, 1.0)
+                self._count_groups(self._accepted, row.iteration)
         if self.started and self.iteration % self.adaptation.window == 0 and self.iteration:
             self._update()
         return rows
+
+    def _count_groups(self, counts: np.ndarray, iteration: int) -> None:
+        """Add ``iteration``'s moved parameters to ``counts``, per group."""
+        np.add.at(counts, self._group_of[self._draws(iteration)[0]], 1.0)
 
     def _updated_factors(self, moves: np.ndarray, accepted: np.ndarray) -> np.ndarray:
         """The factors after an update with the window's ``moves`` and ``accepted`` per
