@@ -120,6 +120,24 @@ class RideTask:
         """Angular velocity [rad/s] about the root's own forward (x) axis."""
         return state.qvel[:, self.index.root_qvel_adr + 3]
 
+    def _pitch(self, state: SimState) -> np.ndarray:
+        """Tilt [rad] of the root's forward (x) axis above the horizontal: nose up > 0."""
+        return np.arcsin(np.clip(self._root_axes(state)[:, 2, 0], -1.0, 1.0))
+
+    def _pitch_rate(self, state: SimState) -> np.ndarray:
+        """Angular velocity [rad/s] about the root's own lateral (y) axis: nose down > 0."""
+        return state.qvel[:, self.index.root_qvel_adr + 4]
+
+    def _heading(self, state: SimState) -> np.ndarray:
+        """Yaw [rad] of the root's forward axis from the world +x axis (the fall line of
+        the riders' slopes, whose gravity is tilted along +x), in (-pi, pi]."""
+        axes = self._root_axes(state)
+        return np.arctan2(axes[:, 1, 0], axes[:, 0, 0])
+
+    def _yaw_rate(self, state: SimState) -> np.ndarray:
+        """Angular velocity [rad/s] about the root's own up (z) axis."""
+        return state.qvel[:, self.index.root_qvel_adr + 5]
+
     def _speed(self, state: SimState) -> np.ndarray:
         """Root speed on the floor plane [m/s]."""
         adr = self.index.root_qvel_adr
@@ -198,7 +216,9 @@ class SnowboarderTask(RideTask):
 
     Features: ``head_across`` and ``hip_across`` (the head's and the pelvis' offsets
     across the board, relative to it [m], as in the paper), ``edge`` (the board's roll
-    [rad]), ``edge_rate`` [rad/s] and ``speed`` [m/s].
+    [rad]), ``edge_rate`` [rad/s] and ``speed`` [m/s]; ``pitch`` (the board's nose above
+    the horizontal [rad]), ``pitch_rate`` [rad/s], ``heading`` (the board's yaw from the
+    fall line, world +x [rad]) and ``yaw_rate`` [rad/s].
     """
 
     required_bodies = ("head", "pelvis")
@@ -210,4 +230,8 @@ class SnowboarderTask(RideTask):
             "edge": self._roll,
             "edge_rate": self._roll_rate,
             "speed": self._speed,
+            "pitch": self._pitch,
+            "pitch_rate": self._pitch_rate,
+            "heading": self._heading,
+            "yaw_rate": self._yaw_rate,
         }

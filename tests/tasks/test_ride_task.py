@@ -7,6 +7,7 @@ import pytest
 
 from sim2real.config import FitnessConfig
 from sim2real.errors import ConfigError
+from sim2real.sim.start import quat_multiply
 from sim2real.tasks import RootTrajectory
 from sim2real.tasks.base import ModelIndex, SimState
 from sim2real.tasks.ride import CyclistTask, SnowboarderTask, rotation
@@ -56,6 +57,20 @@ def test_snowboarder_features_across_the_board() -> None:
     assert head == pytest.approx(0.1 * np.cos(0.2) + 1.6 * np.sin(0.2))
     assert hip == pytest.approx(-0.05 * np.cos(0.2) + 0.9 * np.sin(0.2))
     assert edge == pytest.approx(0.2)
+
+
+def test_snowboarder_features_pitch_heading_and_rates() -> None:
+    task = SnowboarderTask(BOARD, ("pitch", "pitch_rate", "heading", "yaw_rate"), INDEX)
+    # turned 0.4 rad left of the fall line (+x), then the nose raised by 0.1 rad
+    turn = np.array([np.cos(0.2), 0.0, 0.0, np.sin(0.2)])
+    nose_up = np.array([np.cos(-0.05), 0.0, np.sin(-0.05), 0.0])  # -0.1 rad about y
+    quat = quat_multiply(turn, nose_up)
+    pitch, pitch_rate, heading, yaw_rate = task.observe(
+        _state(quat, [0.0, 0.0, 0.0, 0.3, -0.7, 1.1])
+    )[0]
+    assert pitch == pytest.approx(0.1)
+    assert heading == pytest.approx(0.4)
+    assert (pitch_rate, yaw_rate) == pytest.approx((-0.7, 1.1))
 
 
 def test_snowboarder_falls_when_the_head_drops_or_the_board_turns_over() -> None:
