@@ -14,15 +14,21 @@ from sim2real.sim.start import training_starts
 
 
 @pytest.mark.parametrize(
-    ("name", "n_obs", "hidden", "n_joints"), [("cyclist", 3, 4, 2), ("snowboarder", 5, 4, 6)]
+    ("name", "n_obs", "hidden", "n_joints"),
+    [("cyclist", 3, (4,), 2), ("snowboarder", 9, (), 6)],  # the snowboarder's: no hidden layer
 )
-def test_network_shapes_match_the_task(name: str, n_obs: int, hidden: int, n_joints: int) -> None:
+def test_network_shapes_match_the_task(
+    name: str, n_obs: int, hidden: tuple[int, ...], n_joints: int
+) -> None:
     character = load_character(name)
     controller, config = character.controller, controller_config(character.config.controller)
     assert controller.observation_names == config.observations == character.task.observation_names
-    assert len(config.observations) == n_obs and config.hidden == (hidden,)
-    assert controller.shapes == [(hidden, n_obs), (n_joints, hidden)]
-    assert controller.space.size == hidden * n_obs + hidden + n_joints * hidden + n_joints
+    assert len(config.observations) == n_obs and config.hidden == hidden
+    sizes = (n_obs, *hidden, n_joints)
+    assert controller.shapes == [(sizes[i + 1], sizes[i]) for i in range(len(sizes) - 1)]
+    assert controller.space.size == sum(
+        sizes[i + 1] * sizes[i] + sizes[i + 1] for i in range(len(sizes) - 1)
+    )
     obs = np.zeros((3, n_obs))
     params = np.stack([controller.initial_params(np.random.default_rng(i)) for i in range(3)])
     targets = controller.targets(params, obs, np.zeros(3))
