@@ -73,3 +73,12 @@ def test_each_candidate_rides_all_training_starts() -> None:
 def test_evaluate_a_character_name_needs_passive(capsys) -> None:
     assert main(["evaluate", "cyclist"]) == 2
     assert "add --passive" in capsys.readouterr().err
+
+
+def test_the_snowboarders_joint_features_read_its_joints() -> None:
+    character = load_character("snowboarder")
+    index = character.scene.task_index()
+    assert set(index.joint_adr) == {*character.scene.joint_names, "R_hip"}  # the passive hip too
+    model = character.scene.model
+    knee = model.joint("L_knee")
+    assert index.joint_adr["L_knee"] == (int(knee.qposadr[0]), int(knee.dofadr[0]))

@@ -60,6 +60,8 @@ class FitnessConfig:
             ``effort_cost``); 0 (the default) turns the term off.
         effort_free: effort up to this costs nothing; only the excess is penalised (a gait
             whose servos stay cool enough is not pushed further towards standing).
+        fall_penalty: fitness [m] a riding episode loses when it ends in a fall, so that
+            staying up counts beyond the distance it adds; 0 (the default) turns it off.
     """
 
     type: str
@@ -71,6 +73,7 @@ class FitnessConfig:
     fall_height: float = 0.0
     effort_penalty: float = 0.0
     effort_free: float = 0.0
+    fall_penalty: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -287,6 +290,7 @@ def load_task(
         fall_height=fit.number("fall_height", 0.0, low=0.0),
         effort_penalty=fit.number("effort_penalty", 0.0, low=0.0),
         effort_free=fit.number("effort_free", 0.0, low=0.0),
+        fall_penalty=fit.number("fall_penalty", 0.0, low=0.0),
     )
     if not isinstance(fitness.fall_body, str):
         raise ConfigError(f"{fit.where('fall_body')}: expected a body name")

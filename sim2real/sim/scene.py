@@ -50,10 +50,17 @@ class Scene:
         return self.model.key_qpos[self.home_key_id].copy()
 
     def task_index(self) -> ModelIndex:
-        """Body ids by name and the root's addresses, for the task."""
+        """Body ids by name, the root's addresses and each named hinge or slide joint's
+        qpos and qvel addresses, for the task."""
         model = self.model
         bodies = {model.body(i).name: i for i in range(model.nbody) if model.body(i).name}
-        return ModelIndex(self.root_qpos_adr, self.root_qvel_adr, bodies)
+        one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        joints = {
+            model.joint(j).name: (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
+            for j in range(model.njnt)
+            if model.joint(j).name and int(model.jnt_type[j]) in one_dof
+        }
+        return ModelIndex(self.root_qpos_adr, self.root_qvel_adr, bodies, joints)
 
 
 def file_sha256(path: Path) -> str:

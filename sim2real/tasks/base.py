@@ -71,11 +71,13 @@ class SimState:
 
 @dataclass(frozen=True)
 class ModelIndex:
-    """What a task needs to know of the model: body ids and the root joint's addresses."""
+    """What a task needs to know of the model: body ids, the root joint's addresses, and
+    the qpos and qvel addresses of each named hinge or slide joint (``joint_adr``)."""
 
     root_qpos_adr: int
     root_qvel_adr: int
     body_ids: dict[str, int] = field(default_factory=dict)
+    joint_adr: dict[str, tuple[int, int]] = field(default_factory=dict)
 
 
 class Task(Protocol):

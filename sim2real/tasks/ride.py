@@ -154,6 +154,23 @@ class RideTask:
 
         return feature
 
+    def _joint_angle(self, qpos_adr: int) -> Feature:
+        """A hinge joint's angle [rad] (a slide joint's position [m])."""
+        return lambda state: state.qpos[:, qpos_adr]
+
+    def _joint_rate(self, qvel_adr: int) -> Feature:
+        """A hinge joint's angular velocity [rad/s] (a slide joint's velocity [m/s])."""
+        return lambda state: state.qvel[:, qvel_adr]
+
+    def joint_features(self) -> dict[str, Feature]:
+        """``<joint>`` (its angle [rad]) and ``<joint>_rate`` [rad/s] of every named hinge or
+        slide joint: the rider's posture, e.g. how far a knee gives under a bump."""
+        out: dict[str, Feature] = {}
+        for name, (qpos_adr, qvel_adr) in self.index.joint_adr.items():
+            out[name] = self._joint_angle(qpos_adr)
+            out[f"{name}_rate"] = self._joint_rate(qvel_adr)
+        return out
+
     def features(self) -> dict[str, Feature]:
         """The observation features this task offers, by name."""
         return {"speed": self._speed}
@@ -182,7 +199,7 @@ class RideTask:
         effort: np.ndarray | None = None,
     ) -> EpisodeScore:
         """Distance along the path; ``[fitness] effort_penalty`` costs effort as for the
-        spider."""
+        spider, and ``fall_penalty`` [m] is taken from an episode that ends in a fall."""
         xy = trajectory.pos[..., :2]
         distance = np.sum(np.linalg.norm(np.diff(xy, axis=1), axis=-1), axis=1)
         start_heading = heading(trajectory.quat[:, 0])
@@ -193,12 +210,15 @@ class RideTask:
         diverged = np.asarray(diverged, dtype=bool)
         servo_effort = no_effort(len(distance), effort)
         effort = hottest(servo_effort)
-        fitness = distance - effort_cost(self.config, servo_effort)
+        fell = np.asarray(fallen, dtype=bool) | diverged
+        fitness = (
+            distance - effort_cost(self.config, servo_effort) - self.config.fall_penalty * fell
+        )
         return EpisodeScore(
             fitness=np.where(diverged, DIVERGED_FITNESS, fitness),
             distance=np.where(diverged, 0.0, distance),
             lateral=np.where(diverged, 0.0, lateral),
-            fell=np.asarray(fallen, dtype=bool) | diverged,
+            fell=fell,
             diverged=diverged,
             effort=np.where(diverged, 0.0, effort),
         )
@@ -218,7 +238,8 @@ class SnowboarderTask(RideTask):
     across the board, relative to it [m], as in the paper), ``edge`` (the board's roll
     [rad]), ``edge_rate`` [rad/s] and ``speed`` [m/s]; ``pitch`` (the board's nose above
     the horizontal [rad]), ``pitch_rate`` [rad/s], ``heading`` (the board's yaw from the
-    fall line, world +x [rad]) and ``yaw_rate`` [rad/s].
+    fall line, world +x [rad]) and ``yaw_rate`` [rad/s]; and each joint's angle and rate
+    (``L_ankle``, ``L_ankle_rate``, ..., ``RideTask.joint_features``).
     """
 
     required_bodies = ("head", "pelvis")
@@ -234,4 +255,5 @@ class SnowboarderTask(RideTask):
             "pitch_rate": self._pitch_rate,
             "heading": self._heading,
             "yaw_rate": self._yaw_rate,
+            **self.joint_features(),
         }

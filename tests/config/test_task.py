@@ -37,3 +37,14 @@ def test_effort_penalty_defaults_to_off_and_is_checked(spider_copy: Path) -> Non
         toml.write_text(text.replace("effort_penalty = 0.0", f"effort_penalty = {bad}"))
         with pytest.raises(ConfigError, match=r"fitness\W+effort_penalty"):
             load_task(spider_copy)
+
+
+def test_fall_penalty_defaults_to_off_and_is_checked(spider_copy: Path) -> None:
+    assert load_task(spider_copy).fitness.fall_penalty == 0.0
+    toml = spider_copy / "task.toml"
+    text = toml.read_text()
+    toml.write_text(text.replace("effort_penalty = 0.0", "effort_penalty = 0.0\nfall_penalty = 15"))
+    assert load_task(spider_copy).fitness.fall_penalty == 15.0
+    toml.write_text(text.replace("effort_penalty = 0.0", "effort_penalty = 0.0\nfall_penalty = -2"))
+    with pytest.raises(ConfigError, match=r"fitness\W+fall_penalty"):
+        load_task(spider_copy)

@@ -94,3 +94,24 @@ def test_unknown_feature_and_missing_body_are_named() -> None:
         CyclistTask(CYCLIST, ("lean", "wobble"), INDEX, "task.toml")
     with pytest.raises(ConfigError, match="needs bodies named head, pelvis"):
         SnowboarderTask(BOARD, ("speed",), ModelIndex(0, 0, {"board": 1}), "task.toml")
+
+
+def test_snowboarder_joint_angle_and_rate_features() -> None:
+    index = ModelIndex(0, 0, INDEX.body_ids, joint_adr={"L_knee": (8, 7), "hip_bend": (7, 6)})
+    task = SnowboarderTask(BOARD, ("L_knee", "hip_bend_rate", "L_knee_rate"), index)
+    qpos = np.concatenate([[0.0, 0.0, 0.0], _roll_quat(0.0), [0.3, -0.2]])[None]
+    qvel = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.5, -2.5]])
+    obs = task.observe(SimState(qpos, qvel, np.zeros((1, 4, 3))))
+    assert np.allclose(obs[0], [-0.2, 1.5, -2.5])
+    with pytest.raises(ConfigError, match=r"unknown feature.*R_knee.*L_knee, L_knee_rate"):
+        SnowboarderTask(BOARD, ("R_knee",), index, "task.toml")
+
+
+def test_fall_penalty_is_taken_from_falls_only() -> None:
+    config = FitnessConfig("cyclist", fall_up_z=0.77, fall_penalty=4.0)
+    task = CyclistTask(config, ("lean",), INDEX)
+    path = np.array([[0, 0, 0.35], [3, 4, 0.35]], dtype=float)
+    traj = RootTrajectory(pos=np.stack([path, path]), quat=np.tile([1.0, 0, 0, 0], (2, 2, 1)))
+    score = task.score(traj, np.zeros(2, dtype=bool), np.array([True, False]))
+    assert score.distance == pytest.approx([5.0, 5.0])
+    assert score.fitness == pytest.approx([1.0, 5.0])
