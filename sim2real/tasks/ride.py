@@ -143,6 +143,12 @@ class RideTask:
         adr = self.index.root_qvel_adr
         return np.hypot(state.qvel[:, adr], state.qvel[:, adr + 1])
 
+    def _turn_accel(self, state: SimState) -> np.ndarray:
+        """Centripetal acceleration [m/s^2] of the root's turn: speed times yaw rate, > 0
+        turning left. A rider balances a turn by leaning into it by atan(this / g), so a
+        network that sees it can scale its lean with speed without a hidden layer."""
+        return self._speed(state) * self._yaw_rate(state)
+
     def _across(self, body: str) -> Feature:
         """Offset [m] of ``body`` from the root along the root's y axis (across it)."""
         body_id = self.index.body_ids[body]
@@ -238,7 +244,8 @@ class SnowboarderTask(RideTask):
     across the board, relative to it [m], as in the paper), ``edge`` (the board's roll
     [rad]), ``edge_rate`` [rad/s] and ``speed`` [m/s]; ``pitch`` (the board's nose above
     the horizontal [rad]), ``pitch_rate`` [rad/s], ``heading`` (the board's yaw from the
-    fall line, world +x [rad]) and ``yaw_rate`` [rad/s]; and each joint's angle and rate
+    fall line, world +x [rad]) and ``yaw_rate`` [rad/s]; ``turn_accel`` (speed times yaw
+    rate [m/s^2], what a turn asks the rider to lean against); and each joint's angle and rate
     (``L_ankle``, ``L_ankle_rate``, ..., ``RideTask.joint_features``).
     """
 
@@ -255,5 +262,6 @@ class SnowboarderTask(RideTask):
             "pitch_rate": self._pitch_rate,
             "heading": self._heading,
             "yaw_rate": self._yaw_rate,
+            "turn_accel": self._turn_accel,
             **self.joint_features(),
         }

@@ -73,6 +73,13 @@ def test_snowboarder_features_pitch_heading_and_rates() -> None:
     assert (pitch_rate, yaw_rate) == pytest.approx((-0.7, 1.1))
 
 
+def test_snowboarder_turn_accel_is_speed_times_yaw_rate() -> None:
+    task = SnowboarderTask(BOARD, ("turn_accel",), INDEX)
+    # 5 m/s on the snow turning right at 0.4 rad/s: 2 m/s^2 toward the right
+    (accel,) = task.observe(_state(_roll_quat(0.0), [3.0, -4.0, 0.5, 0.0, 0.0, -0.4]))[0]
+    assert accel == pytest.approx(-2.0)
+
+
 def test_snowboarder_falls_when_the_head_drops_or_the_board_turns_over() -> None:
     task = SnowboarderTask(BOARD, ("speed",), INDEX)
     assert not task.fallen(_state(_roll_quat(0.0), np.zeros(6)))[0]
