@@ -15,7 +15,7 @@ from sim2real.sim.start import training_starts
 
 @pytest.mark.parametrize(
     ("name", "n_obs", "hidden", "n_joints"),
-    [("cyclist", 3, (4,), 2), ("snowboarder", 9, (), 6)],  # the snowboarder's: no hidden layer
+    [("cyclist", 3, (4,), 2), ("snowboarder", 13, (4,), 6)],
 )
 def test_network_shapes_match_the_task(
     name: str, n_obs: int, hidden: tuple[int, ...], n_joints: int
