@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -27,24 +28,18 @@ def test_a_task_without_a_controller_section_is_refused(spider_copy: Path) -> No
     assert str(info.value) == f"{toml}: missing table [controller]"
 
 
-def test_effort_penalty_defaults_to_off_and_is_checked(spider_copy: Path) -> None:
-    assert load_task(spider_copy).fitness.effort_penalty == 0.0
+@pytest.mark.parametrize("key", ["effort_penalty", "fall_penalty"])
+def test_fitness_penalties_default_to_off_and_are_checked(spider_copy: Path, key: str) -> None:
+    assert getattr(load_task(spider_copy).fitness, key) == 0.0
     toml = spider_copy / "task.toml"
-    text = toml.read_text()
-    toml.write_text(text.replace("effort_penalty = 0.0", "effort_penalty = 1.5"))
-    assert load_task(spider_copy).fitness.effort_penalty == 1.5
+    text = re.sub(r"(?m)^effort_penalty = 0\.0.*$", "", toml.read_text())  # the spider's 0
+
+    def write(value: str) -> None:
+        toml.write_text(text.replace("[fitness]\n", f"[fitness]\n{key} = {value}\n"))
+
+    write("1.5")
+    assert getattr(load_task(spider_copy).fitness, key) == 1.5
     for bad in ("-1.0", "nan", "inf", '"high"'):
-        toml.write_text(text.replace("effort_penalty = 0.0", f"effort_penalty = {bad}"))
-        with pytest.raises(ConfigError, match=r"fitness\W+effort_penalty"):
+        write(bad)
+        with pytest.raises(ConfigError, match=rf"fitness\W+{key}"):
             load_task(spider_copy)
-
-
-def test_fall_penalty_defaults_to_off_and_is_checked(spider_copy: Path) -> None:
-    assert load_task(spider_copy).fitness.fall_penalty == 0.0
-    toml = spider_copy / "task.toml"
-    text = toml.read_text()
-    toml.write_text(text.replace("effort_penalty = 0.0", "effort_penalty = 0.0\nfall_penalty = 15"))
-    assert load_task(spider_copy).fitness.fall_penalty == 15.0
-    toml.write_text(text.replace("effort_penalty = 0.0", "effort_penalty = 0.0\nfall_penalty = -2"))
-    with pytest.raises(ConfigError, match=r"fitness\W+fall_penalty"):
-        load_task(spider_copy)
