@@ -145,8 +145,9 @@ class RideTask:
 
     def _turn_accel(self, state: SimState) -> np.ndarray:
         """Centripetal acceleration [m/s^2] of the root's turn: speed times yaw rate, > 0
-        turning left. A rider balances a turn by leaning into it by atan(this / g), so a
-        network that sees it can scale its lean with speed without a hidden layer."""
+        turning left (the yaw rate is about the root's own up axis, so this is close while
+        the root is near level). A rider balances a turn by leaning into it by
+        atan(this / g), so a network that sees it can scale its lean with speed."""
         return self._speed(state) * self._yaw_rate(state)
 
     def _across(self, body: str) -> Feature:
