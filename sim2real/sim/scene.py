@@ -20,6 +20,10 @@ from sim2real.sim.servo import history_samples
 from sim2real.sim.terrain import add_terrain
 from sim2real.tasks.base import ModelIndex
 
+#: joint types with one degree of freedom (one qpos, one qvel): the ones a task can read as
+#: an angle and a rate, and the ones sim/urdf.py gives servos
+ONE_DOF_JOINT_TYPES = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -54,11 +58,10 @@ class Scene:
         qpos and qvel addresses, for the task."""
         model = self.model
         bodies = {model.body(i).name: i for i in range(model.nbody) if model.body(i).name}
-        one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
         joints = {
             model.joint(j).name: (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
             for j in range(model.njnt)
-            if model.joint(j).name and int(model.jnt_type[j]) in one_dof
+            if model.joint(j).name and int(model.jnt_type[j]) in ONE_DOF_JOINT_TYPES
         }
         return ModelIndex(self.root_qpos_adr, self.root_qvel_adr, bodies, joints)
 

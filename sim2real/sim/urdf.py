@@ -23,9 +23,9 @@ import numpy as np
 
 from sim2real.config import TaskConfig, UrdfConfig
 from sim2real.errors import ConfigError
+from sim2real.sim.scene import ONE_DOF_JOINT_TYPES
 
 _PREFIX = "urdf:"  # MuJoCo warns about attaching without a prefix; it is removed after
-_ACTUATED = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 def _compile(spec: mujoco.MjSpec, task: TaskConfig) -> mujoco.MjModel:
@@ -74,7 +74,7 @@ def robot_spec(task: TaskConfig) -> mujoco.MjSpec:
     root.add_freejoint(name="root")
     fixed = _compile(spec, task)
     for j in range(fixed.njnt):
-        if int(fixed.jnt_type[j]) not in _ACTUATED or not fixed.jnt_limited[j]:
+        if int(fixed.jnt_type[j]) not in ONE_DOF_JOINT_TYPES or not fixed.jnt_limited[j]:
             continue
         name = fixed.joint(j).name
         spec.joint(name).armature = gains.armature
