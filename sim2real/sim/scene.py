@@ -18,11 +18,8 @@ from sim2real.config import TaskConfig
 from sim2real.errors import ConfigError
 from sim2real.sim.servo import history_samples
 from sim2real.sim.terrain import add_terrain
+from sim2real.sim.urdf import ONE_DOF_JOINT_TYPES, attach_urdf
 from sim2real.tasks.base import ModelIndex
-
-#: joint types with one degree of freedom (one qpos, one qvel): the ones a task can read as
-#: an angle and a rate, and the ones sim/urdf.py gives servos
-ONE_DOF_JOINT_TYPES = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 @dataclass(frozen=True)
@@ -107,8 +104,6 @@ def load_scene(task: TaskConfig, terrain: str = "flat", seed: int = 0) -> Scene:
     is_urdf = task.model_file.suffix.lower() == ".urdf"
     spec = load_spec(task.scene_file, () if is_urdf else (task.model_file,))
     if is_urdf:  # URDF has no actuators nor free joint: sim2real.sim.urdf adds them
-        from sim2real.sim.urdf import attach_urdf
-
         attach_urdf(spec, task)
     add_terrain(spec, terrain, seed, task.terrains.get(terrain, {}), task.path)
     keep_actuator_history(spec)

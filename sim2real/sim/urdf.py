@@ -23,9 +23,11 @@ import numpy as np
 
 from sim2real.config import TaskConfig, UrdfConfig
 from sim2real.errors import ConfigError
-from sim2real.sim.scene import ONE_DOF_JOINT_TYPES
 
 _PREFIX = "urdf:"  # MuJoCo warns about attaching without a prefix; it is removed after
+#: joint types with one degree of freedom (one qpos, one qvel): the ones given servos here,
+#: and the ones a task reads as an angle and a rate (sim/scene.py ``task_index``)
+ONE_DOF_JOINT_TYPES = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 def _compile(spec: mujoco.MjSpec, task: TaskConfig) -> mujoco.MjModel:
