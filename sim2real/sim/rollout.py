@@ -90,6 +90,7 @@ class EpisodeRunner:
         self._qpos = self.batch.bind("qpos")
         self._qvel = self.batch.bind("qvel")
         self._xpos = self.batch.bind("xpos")
+        self._sensordata = self.batch.bind("sensordata")
         self._ctrl = self.batch.bind("ctrl")
         self._force = self.batch.bind("actuator_force")
         limit = np.abs(scene.model.actuator_forcerange[:, 1]).astype(float)
@@ -194,7 +195,9 @@ class EpisodeRunner:
             # while every simulation runs, work on the live arrays (no copies)
             whole = everyone and bool(running.all())
             rows = slice(None) if whole else ids[running]
-            state = SimState(self._qpos[rows], self._qvel[rows], self._xpos[rows])
+            state = SimState(
+                self._qpos[rows], self._qvel[rows], self._xpos[rows], self._sensordata[rows]
+            )
             down = self.task.fallen(state)
             if down.any():
                 ended = np.flatnonzero(running)[down]
@@ -203,7 +206,7 @@ class EpisodeRunner:
                 running &= ~fallen
                 whole, rows = False, ids[running]
                 keep = ~down
-                state = SimState(state.qpos[keep], state.qvel[keep], state.xpos[keep])
+                state = state.take(keep)
             if running.any():
                 obs = self.task.observe(state)
                 t = np.full(int(running.sum()), k * self.control_dt)

@@ -51,8 +51,9 @@ class Scene:
         return self.model.key_qpos[self.home_key_id].copy()
 
     def task_index(self) -> ModelIndex:
-        """Body ids by name, the root's addresses and each named hinge or slide joint's
-        qpos and qvel addresses, for the task."""
+        """Body ids by name, the root's addresses, each named hinge or slide joint's qpos
+        and qvel addresses and each named one-value sensor's sensordata address, for the
+        task."""
         model = self.model
         bodies = {model.body(i).name: i for i in range(model.nbody) if model.body(i).name}
         joints = {
@@ -60,7 +61,12 @@ class Scene:
             for j in range(model.njnt)
             if model.joint(j).name and int(model.jnt_type[j]) in ONE_DOF_JOINT_TYPES
         }
-        return ModelIndex(self.root_qpos_adr, self.root_qvel_adr, bodies, joints)
+        sensors = {
+            model.sensor(i).name: int(model.sensor_adr[i])
+            for i in range(model.nsensor)
+            if model.sensor(i).name and int(model.sensor_dim[i]) == 1
+        }
+        return ModelIndex(self.root_qpos_adr, self.root_qvel_adr, bodies, joints, sensors)
 
 
 def file_sha256(path: Path) -> str:

@@ -57,27 +57,38 @@ class SimState:
         qvel: (B, nv) generalized velocities (free joints: world linear [m/s], then local
             angular [rad/s]).
         xpos: (B, nbody, 3) world body positions [m].
+        sensordata: (B, nsensordata) the model's sensor readings (units per sensor, e.g. a
+            rangefinder's distance [m]), computed at the start of the last physics step;
+            None where the caller has none to give.
     """
 
     qpos: np.ndarray
     qvel: np.ndarray
     xpos: np.ndarray
+    sensordata: np.ndarray | None = None
 
     @classmethod
     def of_data(cls, data: Any) -> SimState:
         """The state of one MjData, as a batch of one."""
-        return cls(data.qpos[None], data.qvel[None], data.xpos[None])
+        return cls(data.qpos[None], data.qvel[None], data.xpos[None], data.sensordata[None])
+
+    def take(self, rows: np.ndarray) -> SimState:
+        """The state of simulations ``rows`` (a boolean mask or indices)."""
+        sensors = None if self.sensordata is None else self.sensordata[rows]
+        return SimState(self.qpos[rows], self.qvel[rows], self.xpos[rows], sensors)
 
 
 @dataclass(frozen=True)
 class ModelIndex:
-    """What a task needs to know of the model: body ids, the root joint's addresses, and
-    the qpos and qvel addresses of each named hinge or slide joint (``joint_adr``)."""
+    """What a task needs to know of the model: body ids, the root joint's addresses, the
+    qpos and qvel addresses of each named hinge or slide joint (``joint_adr``) and the
+    sensordata address of each named one-value sensor (``sensor_adr``)."""
 
     root_qpos_adr: int
     root_qvel_adr: int
     body_ids: dict[str, int] = field(default_factory=dict)
     joint_adr: dict[str, tuple[int, int]] = field(default_factory=dict)
+    sensor_adr: dict[str, int] = field(default_factory=dict)
 
 
 class Task(Protocol):

@@ -178,6 +178,21 @@ class RideTask:
             out[f"{name}_rate"] = self._joint_rate(qvel_adr)
         return out
 
+    def _sensor(self, sensor_adr: int) -> Feature:
+        """A one-value sensor's reading (its own units, e.g. a rangefinder's distance [m])."""
+
+        def feature(state: SimState) -> np.ndarray:
+            if state.sensordata is None:
+                raise ValueError("this simulation state carries no sensor readings")
+            return state.sensordata[:, sensor_adr]
+
+        return feature
+
+    def sensor_features(self) -> dict[str, Feature]:
+        """``<sensor>``: the reading of every named one-value sensor of the model, e.g. a
+        rangefinder that looks at the snow ahead of the board's nose."""
+        return {name: self._sensor(adr) for name, adr in self.index.sensor_adr.items()}
+
     def features(self) -> dict[str, Feature]:
         """The observation features this task offers, by name."""
         return {"speed": self._speed}
@@ -246,8 +261,9 @@ class SnowboarderTask(RideTask):
     [rad]), ``edge_rate`` [rad/s] and ``speed`` [m/s]; ``pitch`` (the board's nose above
     the horizontal [rad]), ``pitch_rate`` [rad/s], ``heading`` (the board's yaw from the
     fall line, world +x [rad]) and ``yaw_rate`` [rad/s]; ``turn_accel`` (speed times yaw
-    rate [m/s^2], what a turn asks the rider to lean against); and each joint's angle and rate
-    (``L_ankle``, ``L_ankle_rate``, ..., ``RideTask.joint_features``).
+    rate [m/s^2], what a turn asks the rider to lean against); each joint's angle and rate
+    (``L_ankle``, ``L_ankle_rate``, ..., ``RideTask.joint_features``); and each named
+    one-value sensor's reading (``RideTask.sensor_features``).
     """
 
     required_bodies = ("head", "pelvis")
@@ -265,4 +281,5 @@ class SnowboarderTask(RideTask):
             "yaw_rate": self._yaw_rate,
             "turn_accel": self._turn_accel,
             **self.joint_features(),
+            **self.sensor_features(),
         }

@@ -122,3 +122,15 @@ def test_fall_penalty_is_taken_from_falls_only() -> None:
     score = task.score(traj, np.zeros(2, dtype=bool), np.array([True, False]))
     assert score.distance == pytest.approx([5.0, 5.0])
     assert score.fitness == pytest.approx([1.0, 5.0])
+
+
+def test_snowboarder_sensor_features_read_the_sensordata() -> None:
+    index = ModelIndex(0, 0, INDEX.body_ids, sensor_adr={"look_toe": 1, "look_heel": 0})
+    task = SnowboarderTask(BOARD, ("look_toe", "look_heel"), index)
+    state = _state(_roll_quat(0.0), np.zeros(6))
+    with_sensors = SimState(state.qpos, state.qvel, state.xpos, np.array([[0.04, 0.07]]))
+    assert np.allclose(task.observe(with_sensors)[0], [0.07, 0.04])
+    with pytest.raises(ValueError, match="no sensor readings"):
+        task.observe(state)
+    with pytest.raises(ConfigError, match=r"unknown feature.*look_front.*look_toe, look_heel"):
+        SnowboarderTask(BOARD, ("look_front",), index, "task.toml")
