@@ -15,6 +15,7 @@ import numpy as np
 
 from sim2real.errors import ConfigError
 from sim2real.optim import CMAES, AdaptiveAnnealer, Annealer, ChainSet, Schedule, StepAdaptation
+from sim2real.optim.cmaes import SIGMA0
 from sim2real.sim.character import Character
 from sim2real.sim.servo import ServoDeviation, ServoUncertainty
 
@@ -58,6 +59,7 @@ class AnnealSettings:
             sizes that adapt per group, optim/adaptive.py) or "cma" (CMA-ES, optim/cmaes.py:
             ``iterations`` then counts generations of ``popsize`` candidates; by default
             as many generations as the schedule's iterations make candidates).
+        sigma0: CMA-ES's initial step size, a fraction of each bound's width; None: 0.25.
     """
 
     character: str
@@ -99,6 +101,7 @@ class AnnealSettings:
     optimizer: str = "anneal"
     popsize: int = 16
     step_floor: float | None = None
+    sigma0: float | None = None
 
 
 OPTIMIZERS = ("anneal", "adaptive", "cma")
@@ -177,7 +180,8 @@ def make_annealer(
         popsize = int(settings.popsize)
         generations = settings.iterations or -(-schedule.n_iterations // popsize)
         try:
-            return CMAES(space, x0, seed, generations, popsize)
+            sigma0 = SIGMA0 if settings.sigma0 is None else float(settings.sigma0)
+            return CMAES(space, x0, seed, generations, popsize, sigma0)
         except ValueError as exc:
             raise ConfigError(f"--optimizer cma: {exc}") from exc
     if settings.chains <= 1:

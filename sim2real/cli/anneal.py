@@ -144,6 +144,15 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         help="with --optimizer cma: candidates per generation, simulated together (16)",
     )
     opt.add_argument(
+        "--sigma0",
+        type=positive_float,
+        default=None,
+        metavar="F",
+        help="with --optimizer cma: the initial step size, a fraction of each bound's width "
+        "(default 0.25); smaller, e.g. 0.03, to refine the policy given by --init instead of "
+        "scattering the first generations far from it",
+    )
+    opt.add_argument(
         "--step-floor",
         type=positive_float,
         default=None,
@@ -361,6 +370,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         optimizer=args.optimizer,
         popsize=args.popsize,
         step_floor=args.step_floor,
+        sigma0=args.sigma0,
         command=shlex.join(["sim2real", *argv]),
     )
     return print_run(
@@ -377,6 +387,11 @@ def _check_optimizer_flags(args: argparse.Namespace) -> None:
             f"adaptive or drop it (--optimizer is {args.optimizer!r})"
         )
     if args.optimizer != "cma":
+        if args.sigma0 is not None:
+            raise ConfigError(
+                f"--sigma0 is CMA-ES's step size; add --optimizer cma or drop it (--optimizer "
+                f"is {args.optimizer!r})"
+            )
         return
     annealer_only = {
         "--chains": args.chains != 1,

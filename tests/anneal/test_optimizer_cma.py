@@ -88,3 +88,17 @@ def test_cma_refuses_the_annealers_flags(tmp_path: Path, capsys) -> None:
     )
     assert "--chains, --rate belong to the annealer" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_sigma0_sets_the_first_step_and_belongs_to_cma(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run"
+    args = ["anneal", "spider", "--out", str(out), *RUN, "--iterations", "2", "--sigma0", "0.05"]
+    assert main(args) == 0
+    provenance = json.loads((out / "policy.json").read_text())["provenance"]
+    assert provenance["cma"]["sigma0"] == 0.05
+    assert "--sigma0 0.05" in provenance["command"]
+    first = (out / "anneal.csv").read_text().splitlines()[1].split(",")
+    assert float(first[1]) == 0.05  # the start's row holds the initial step size
+    annealer = ["anneal", "spider", "--out", str(tmp_path / "a"), "--sigma0", "0.05", "--quiet"]
+    assert main(annealer) == 2
+    assert "--sigma0 is CMA-ES's step size; add --optimizer cma" in capsys.readouterr().err
