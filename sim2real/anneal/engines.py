@@ -166,6 +166,7 @@ class RayEngine:
         effort_free: float | None = None,
         anneal_frequency: bool = False,
         amplitude_limit: float | None = None,
+        copies: int | None = None,
     ) -> None:
         try:
             import ray
@@ -194,6 +195,7 @@ class RayEngine:
                 effort_free,
                 anneal_frequency,
                 amplitude_limit,
+                copies,
             )
             for _ in range(n_workers)
         ]
@@ -234,6 +236,7 @@ class _RayRider:
         effort_free: float | None = None,
         anneal_frequency: bool = False,
         amplitude_limit: float | None = None,
+        copies: int | None = None,
     ) -> None:
         servo, uncertainty = servo_fit(servo_params)
         loaded = load_character(
@@ -244,6 +247,7 @@ class _RayRider:
             effort_penalty,
             effort_free,
             controller_overrides(anneal_frequency, amplitude_limit),
+            copies,
         )
         self.engine = LocalEngine(
             loaded, n_candidates, seconds, seed, 1, randomize, servo, uncertainty
@@ -288,5 +292,6 @@ def make_engine(
             effort_free=settings.effort_free,
             anneal_frequency=settings.anneal_frequency,
             amplitude_limit=settings.amplitude_limit,
+            copies=settings.copies,
         )
     raise ConfigError(f"--engine {kind!r}: valid engines are {', '.join(ENGINES)}")

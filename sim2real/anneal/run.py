@@ -129,6 +129,7 @@ def run_anneal(
         settings.effort_penalty,
         settings.effort_free,
         controller_overrides(settings.anneal_frequency, settings.amplitude_limit),
+        settings.copies,
     )
     schedule = make_schedule(character, settings)
     seconds = settings.episode_seconds or character.config.episode_seconds

@@ -60,6 +60,7 @@ class AnnealSettings:
             ``iterations`` then counts generations of ``popsize`` candidates; by default
             as many generations as the schedule's iterations make candidates).
         sigma0: CMA-ES's initial step size, a fraction of each bound's width; None: 0.25.
+        copies: with ``randomize``, replaces the task's ``[randomize] copies``; None: keep it.
     """
 
     character: str
@@ -102,6 +103,7 @@ class AnnealSettings:
     popsize: int = 16
     step_floor: float | None = None
     sigma0: float | None = None
+    copies: int | None = None
 
 
 OPTIMIZERS = ("anneal", "adaptive", "cma")

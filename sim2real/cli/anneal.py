@@ -106,6 +106,15 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         "FIT whose file has an [uncertainty] table (sysid's servo_fit.toml), the servo ranges "
         "are centred on the fit and as wide as its uncertainty ([randomize] fit_sigmas)",
     )
+    parser.add_argument(
+        "--copies",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="with --randomize: ride N randomized copies instead of [randomize] copies (with "
+        "terrain_seeds = true, the bump layouts of seeds 0 to N-1): more copies, less "
+        "overfitting to the training layouts, slower generations",
+    )
     add_fine_tune_flags(parser)
     sched = parser.add_argument_group("schedule (defaults from task.toml [anneal])")
     sched.add_argument("--t-initial", type=positive_float, help="start temperature (1.0)")
@@ -328,6 +337,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
     character_dir(args.character)
     check_terrain(args.terrain)
     _check_optimizer_flags(args)
+    _check_copies(args)
     check_fine_tune_inputs(args)  # bad files fail before --out exists
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
     prepare_out_dir(out, args.force)
@@ -371,11 +381,30 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         popsize=args.popsize,
         step_floor=args.step_floor,
         sigma0=args.sigma0,
+        copies=args.copies,
         command=shlex.join(["sim2real", *argv]),
     )
     return print_run(
         run_anneal(settings, not args.quiet, observers=build_observers(settings), stop=stop), stop
     )
+
+
+def _check_copies(args: argparse.Namespace) -> None:
+    """--copies needs --randomize and a task with a [randomize] section to take them from
+    (checked before the run directory is made)."""
+    if args.copies is None:
+        return
+    if not args.randomize:
+        raise ConfigError(f"--copies {args.copies} sets --randomize's copies; add --randomize")
+    from sim2real.characters import character_dir
+    from sim2real.config import load_task
+
+    folder = character_dir(args.character)
+    if load_task(folder).randomize is None:
+        raise ConfigError(
+            f"--copies {args.copies}: {folder / 'task.toml'} has no [randomize] section to take "
+            "copies from; add one (see models/spider/task.toml) or drop --copies"
+        )
 
 
 def _check_optimizer_flags(args: argparse.Namespace) -> None:

@@ -59,6 +59,7 @@ def load_character(
     effort_penalty: float | None = None,
     effort_free: float | None = None,
     controller_overrides: Mapping[str, Any] | None = None,
+    randomize_copies: int | None = None,
 ) -> Character:
     """Load a bundled character by name, or a model folder by path.
 
@@ -70,8 +71,17 @@ def load_character(
         controller_overrides: replace fields of the task's ``[controller]`` section
             (``anneal --anneal-frequency``: ``{"anneal_frequency": True}``; a policy's own
             settings, ``load_policy_character``).
+        randomize_copies: replace the task's ``[randomize] copies`` (``anneal --copies``:
+            with ``terrain_seeds``, the copies ride layouts 0 to N-1); None: keep it.
     """
     config = load_task(character_dir(name_or_path), check_controller=controller_config)
+    if randomize_copies is not None:
+        if config.randomize is None:
+            raise ConfigError(
+                f"--copies {randomize_copies}: {config.path} has no [randomize] section to "
+                "take copies from; add one (see models/spider/task.toml) or drop --copies"
+            )
+        config = replace(config, randomize=replace(config.randomize, copies=randomize_copies))
     if effort_penalty is not None:
         config = replace(config, fitness=replace(config.fitness, effort_penalty=effort_penalty))
     if effort_free is not None:

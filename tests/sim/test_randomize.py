@@ -191,3 +191,24 @@ def test_around_fit_spreads_by_the_uncertainty() -> None:
     assert variants.latency_s[0] == 0.0
     assert np.all(np.abs(variants.latency_s) <= 0.01 + 1e-12)
     assert np.any(variants.latency_s < 0)  # earlier than the fit, too
+
+
+def test_copies_replaces_the_tasks_count_and_needs_randomize(tmp_path: Path, capsys) -> None:
+    args = ["anneal", "spider", "--iterations", "1", "--episode-seconds", "0.5", "--quiet"]
+    out = tmp_path / "run"
+    assert main([*args, "--randomize", "--copies", "3", "--out", str(out)]) == 0
+    provenance = json.loads((out / "policy.json").read_text())["provenance"]
+    assert provenance["randomize"]["copies"] == 3
+    assert len(provenance["randomize"]["variants"]["kp"]) == 3
+    assert "--copies 3" in provenance["command"]
+    assert main([*args, "--copies", "3", "--out", str(tmp_path / "plain")]) == 2
+    assert "add --randomize" in capsys.readouterr().err
+    cyclist = tmp_path / "cyclist"
+    assert (
+        main(
+            ["anneal", "cyclist", "--randomize", "--copies", "2", *args[2:], "--out", str(cyclist)]
+        )
+        == 2
+    )
+    assert "has no [randomize] section to take copies from" in capsys.readouterr().err
+    assert not cyclist.exists()
