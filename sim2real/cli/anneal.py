@@ -398,13 +398,9 @@ def _check_copies(args: argparse.Namespace) -> None:
         raise ConfigError(f"--copies {args.copies} sets --randomize's copies; add --randomize")
     from sim2real.characters import character_dir
     from sim2real.config import load_task
+    from sim2real.sim.character import with_randomize_copies
 
-    folder = character_dir(args.character)
-    if load_task(folder).randomize is None:
-        raise ConfigError(
-            f"--copies {args.copies}: {folder / 'task.toml'} has no [randomize] section to take "
-            "copies from; add one (see models/spider/task.toml) or drop --copies"
-        )
+    with_randomize_copies(load_task(character_dir(args.character)), args.copies)
 
 
 def _check_optimizer_flags(args: argparse.Namespace) -> None:

@@ -51,6 +51,20 @@ class Character:
         return file_sha256(self.config.model_file)
 
 
+def with_randomize_copies(config: TaskConfig, copies: int) -> TaskConfig:
+    """``config`` with its ``[randomize] copies`` replaced by ``copies`` (``anneal --copies``).
+
+    Raises:
+        ConfigError: the task has no ``[randomize]`` section to take copies from.
+    """
+    if config.randomize is None:
+        raise ConfigError(
+            f"--copies {copies}: {config.path} has no [randomize] section to take copies "
+            "from; add one (see models/spider/task.toml) or drop --copies"
+        )
+    return replace(config, randomize=replace(config.randomize, copies=copies))
+
+
 def load_character(
     name_or_path: str | Path,
     terrain: str = "flat",
@@ -76,12 +90,7 @@ def load_character(
     """
     config = load_task(character_dir(name_or_path), check_controller=controller_config)
     if randomize_copies is not None:
-        if config.randomize is None:
-            raise ConfigError(
-                f"--copies {randomize_copies}: {config.path} has no [randomize] section to "
-                "take copies from; add one (see models/spider/task.toml) or drop --copies"
-            )
-        config = replace(config, randomize=replace(config.randomize, copies=randomize_copies))
+        config = with_randomize_copies(config, randomize_copies)
     if effort_penalty is not None:
         config = replace(config, fitness=replace(config.fitness, effort_penalty=effort_penalty))
     if effort_free is not None:
