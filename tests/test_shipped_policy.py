@@ -1,4 +1,4 @@
-"""The shipped spider policy: made by the default schedule, and it walks."""
+"""The shipped policies: made by the commands they record, and they walk or ride."""
 
 from __future__ import annotations
 
@@ -98,3 +98,23 @@ def test_adaptive_policy_records_its_optimizer_and_walks_farther(spider) -> None
     shipped = evaluate_policy(SHIPPED, trials=2, seed=1000).summary()
     assert adaptive["falls"] == 0
     assert adaptive["distance_mean_m"] > shipped["distance_mean_m"]
+
+
+BOARD = character_dir("snowboarder") / "policy.json"
+BOARD_START = character_dir("snowboarder") / "policy_start.json"
+
+
+def test_snowboarder_policy_records_its_refinement_on_more_layouts() -> None:
+    """policy.json: policy_start.json refined by CMA-ES on 16 bump layouts, as its command
+    says; policy_start.json keeps the 8-layout command that made it."""
+    provenance = load_policy(BOARD).provenance
+    argv = shlex.split(provenance["command"])
+    assert argv[:3] == ["sim2real", "anneal", "snowboarder"]
+    assert argv[argv.index("--init") + 1] == "models/snowboarder/policy_start.json"
+    assert argv[argv.index("--copies") + 1] == "16" and "--randomize" in argv
+    assert provenance["init_policy"]["sha256"] == file_sha256(BOARD_START)
+    assert provenance["randomize"]["copies"] == 16
+    assert provenance["cma"]["sigma0"] == float(argv[argv.index("--sigma0") + 1])
+    assert provenance["iterations"] == int(argv[argv.index("--iterations") + 1])
+    start = load_policy(BOARD_START).provenance
+    assert "--init" not in start["command"] and start["randomize"]["copies"] == 8
