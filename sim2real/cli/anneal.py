@@ -8,6 +8,7 @@ import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from sim2real.cli.anneal_checks import check_copies, check_optimizer_flags
 from sim2real.cli.anneal_fine_tune import add_fine_tune_flags, check_fine_tune_inputs
 from sim2real.cli.options import (
     SubParsers,
@@ -336,8 +337,8 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         )
     character_dir(args.character)
     check_terrain(args.terrain)
-    _check_optimizer_flags(args)
-    _check_copies(args)
+    check_optimizer_flags(args)
+    check_copies(args)
     check_fine_tune_inputs(args)  # bad files fail before --out exists
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
     prepare_out_dir(out, args.force)
@@ -387,54 +388,6 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
     return print_run(
         run_anneal(settings, not args.quiet, observers=build_observers(settings), stop=stop), stop
     )
-
-
-def _check_copies(args: argparse.Namespace) -> None:
-    """--copies needs --randomize and a task with a [randomize] section to take them from
-    (checked before the run directory is made)."""
-    if args.copies is None:
-        return
-    if not args.randomize:
-        raise ConfigError(f"--copies {args.copies} sets --randomize's copies; add --randomize")
-    from sim2real.characters import character_dir
-    from sim2real.config import load_task
-    from sim2real.sim.character import with_randomize_copies
-
-    with_randomize_copies(load_task(character_dir(args.character)), args.copies)
-
-
-def _check_optimizer_flags(args: argparse.Namespace) -> None:
-    """--optimizer cma takes none of the annealer's flags; pycma must be installed;
-    --step-floor is --optimizer adaptive's."""
-    if args.step_floor is not None and args.optimizer != "adaptive":
-        raise ConfigError(
-            f"--step-floor bounds --optimizer adaptive's step factors; add --optimizer "
-            f"adaptive or drop it (--optimizer is {args.optimizer!r})"
-        )
-    if args.optimizer != "cma":
-        if args.sigma0 is not None:
-            raise ConfigError(
-                f"--sigma0 is CMA-ES's step size; add --optimizer cma or drop it (--optimizer "
-                f"is {args.optimizer!r})"
-            )
-        return
-    annealer_only = {
-        "--chains": args.chains != 1,
-        "--t-initial": args.t_initial is not None,
-        "--t-final": args.t_final is not None,
-        "--rate": args.rate is not None,
-        "--moves": args.moves is not None,
-        "--fitness-scale": args.fitness_scale is not None,
-    }
-    given = [flag for flag, set_ in annealer_only.items() if set_]
-    if given:
-        raise ConfigError(
-            f"--optimizer cma: {', '.join(given)} belong to the annealer; drop them "
-            "(--iterations and --popsize set CMA-ES's budget)"
-        )
-    from sim2real.optim.cmaes import import_cma
-
-    import_cma()
 
 
 def print_run(run: RunSummary, stop: StopRequest | None = None) -> int:
