@@ -90,7 +90,7 @@ class BatchEpisodes:
         self.batch = mj_batch.Batch(scene.model, n, threads)
         self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
         self._xpos, self._ctrl = self.batch.bind("xpos"), self.batch.bind("ctrl")
-        self._sensor = self.batch.bind("sensordata")
+        self._sensordata = self.batch.bind("sensordata")
         self._force = self.batch.bind("actuator_force")
         lo, hi = scene.joint_range[:, 0], scene.joint_range[:, 1]
         self.center, self.half_range = (lo + hi) / 2.0, 0.5 * (hi - lo)
@@ -166,7 +166,7 @@ class BatchEpisodes:
         """(len(ids), n_obs) observations of simulations ``ids`` (None: all)."""
         rows = slice(None) if ids is None else ids
         return self.observations.observe(
-            SimState(self._qpos[rows], self._qvel[rows], self._xpos[rows], self._sensor[rows])
+            SimState(self._qpos[rows], self._qvel[rows], self._xpos[rows], self._sensordata[rows])
         )
 
     # --- step ----------------------------------------------------------------------
@@ -191,7 +191,7 @@ class BatchEpisodes:
         self.k = np.minimum(self.k + 1, self.length)
         root = self.scene.root_qpos_adr
         self.trajectory[np.arange(self.n), self.k] = self._qpos[:, root : root + 7]
-        state = SimState(self._qpos, self._qvel, self._xpos, self._sensor)
+        state = SimState(self._qpos, self._qvel, self._xpos, self._sensordata)
         fallen = self.task.fallen(state) & ~diverged
         observation = self.observations.observe(state)
         score = self._running_score(diverged, fallen)

@@ -204,11 +204,7 @@ def test_copies_replaces_the_tasks_count_and_needs_randomize(tmp_path: Path, cap
     assert main([*args, "--copies", "3", "--out", str(tmp_path / "plain")]) == 2
     assert "add --randomize" in capsys.readouterr().err
     cyclist = tmp_path / "cyclist"
-    assert (
-        main(
-            ["anneal", "cyclist", "--randomize", "--copies", "2", *args[2:], "--out", str(cyclist)]
-        )
-        == 2
-    )
+    no_table = ["anneal", "cyclist", "--randomize", "--copies", "2", *args[2:]]
+    assert main([*no_table, "--out", str(cyclist)]) == 2
     assert "has no [randomize] section to take copies from" in capsys.readouterr().err
     assert not cyclist.exists()
