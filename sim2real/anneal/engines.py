@@ -167,6 +167,7 @@ class RayEngine:
         anneal_frequency: bool = False,
         amplitude_limit: float | None = None,
         copies: int | None = None,
+        control_dt: float | None = None,
     ) -> None:
         try:
             import ray
@@ -196,6 +197,7 @@ class RayEngine:
                 anneal_frequency,
                 amplitude_limit,
                 copies,
+                control_dt,
             )
             for _ in range(n_workers)
         ]
@@ -237,6 +239,7 @@ class _RayRider:
         anneal_frequency: bool = False,
         amplitude_limit: float | None = None,
         copies: int | None = None,
+        control_dt: float | None = None,
     ) -> None:
         servo, uncertainty = servo_fit(servo_params)
         loaded = load_character(
@@ -248,6 +251,7 @@ class _RayRider:
             effort_free,
             controller_overrides(anneal_frequency, amplitude_limit),
             copies,
+            control_dt,
         )
         self.engine = LocalEngine(
             loaded, n_candidates, seconds, seed, 1, randomize, servo, uncertainty
@@ -293,5 +297,6 @@ def make_engine(
             anneal_frequency=settings.anneal_frequency,
             amplitude_limit=settings.amplitude_limit,
             copies=settings.copies,
+            control_dt=settings.control_dt,
         )
     raise ConfigError(f"--engine {kind!r}: valid engines are {', '.join(ENGINES)}")

@@ -130,6 +130,7 @@ def run_anneal(
         settings.effort_free,
         controller_overrides(settings.anneal_frequency, settings.amplitude_limit),
         settings.copies,
+        settings.control_dt,
     )
     schedule = make_schedule(character, settings)
     seconds = settings.episode_seconds or character.config.episode_seconds

@@ -61,6 +61,7 @@ class AnnealSettings:
             as many generations as the schedule's iterations make candidates).
         sigma0: CMA-ES's initial step size, a fraction of each bound's width; None: 0.25.
         copies: with ``randomize``, replaces the task's ``[randomize] copies``; None: keep it.
+        control_dt: replaces the task's control period [s]; None: keep it.
     """
 
     character: str
@@ -104,6 +105,7 @@ class AnnealSettings:
     step_floor: float | None = None
     sigma0: float | None = None
     copies: int | None = None
+    control_dt: float | None = None
 
 
 OPTIMIZERS = ("anneal", "adaptive", "cma")

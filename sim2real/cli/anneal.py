@@ -8,7 +8,7 @@ import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim2real.cli.anneal_checks import check_copies, check_optimizer_flags
+from sim2real.cli.anneal_checks import check_control_dt, check_copies, check_optimizer_flags
 from sim2real.cli.anneal_fine_tune import add_fine_tune_flags, check_fine_tune_inputs
 from sim2real.cli.options import (
     SubParsers,
@@ -115,6 +115,14 @@ def add_anneal_flags(parser: argparse.ArgumentParser) -> None:
         help="with --randomize: ride N randomized copies instead of [randomize] copies (with "
         "terrain_seeds = true, the bump layouts of seeds 0 to N-1): more copies, less "
         "overfitting to the training layouts, slower generations",
+    )
+    parser.add_argument(
+        "--control-dt",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="control period [s] instead of task.toml's [control] control_dt, a multiple of "
+        "its sim_dt (e.g. 0.01: 100 Hz); the policy records it and runs at it everywhere",
     )
     add_fine_tune_flags(parser)
     sched = parser.add_argument_group("schedule (defaults from task.toml [anneal])")
@@ -339,6 +347,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
     check_terrain(args.terrain)
     check_optimizer_flags(args)
     check_copies(args)
+    check_control_dt(args)
     check_fine_tune_inputs(args)  # bad files fail before --out exists
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
     prepare_out_dir(out, args.force)
@@ -383,6 +392,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
         step_floor=args.step_floor,
         sigma0=args.sigma0,
         copies=args.copies,
+        control_dt=args.control_dt,
         command=shlex.join(["sim2real", *argv]),
     )
     return print_run(

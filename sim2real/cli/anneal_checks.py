@@ -1,6 +1,6 @@
-"""Checks of ``sim2real anneal``'s flags that depend on each other: what CMA-ES takes
-and refuses, and what ``--copies`` needs. Each raises a ConfigError (exit 2) before the
-run directory is made."""
+"""Checks of ``sim2real anneal``'s flags that depend on each other or on the task: what
+CMA-ES takes and refuses, and what ``--copies`` and ``--control-dt`` need. Each raises a
+ConfigError (exit 2) before the run directory is made."""
 
 from __future__ import annotations
 
@@ -21,6 +21,18 @@ def check_copies(args: argparse.Namespace) -> None:
     from sim2real.sim.character import with_randomize_copies
 
     with_randomize_copies(load_task(character_dir(args.character)), args.copies)
+
+
+def check_control_dt(args: argparse.Namespace) -> None:
+    """--control-dt must be a multiple of the task's sim_dt (checked before the run
+    directory is made)."""
+    if args.control_dt is None:
+        return
+    from sim2real.characters import character_dir
+    from sim2real.config import load_task
+    from sim2real.sim.character import with_control_dt
+
+    with_control_dt(load_task(character_dir(args.character)), args.control_dt, "--control-dt")
 
 
 def check_optimizer_flags(args: argparse.Namespace) -> None:

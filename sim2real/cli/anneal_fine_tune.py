@@ -71,7 +71,8 @@ def add_fine_tune_flags(parser: argparse.ArgumentParser) -> None:
         metavar="POLICY",
         help="start from this policy.json's parameters instead of the controller's initial "
         "draw: fine-tuning; pair it with a cool schedule (e.g. --t-initial 0.05) so the "
-        "gait is refined rather than forgotten",
+        "gait is refined rather than forgotten; a policy made at another control period "
+        "(--control-dt) is taken as a start for this run's",
     )
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from sim2real import __version__
 from sim2real.characters import character_dir, models_root
-from sim2real.config import TaskConfig, load_task
+from sim2real.config import HISTORY_S, TaskConfig, load_task
 from sim2real.controllers.base import Controller
 from sim2real.controllers.registry import (
     controller_config,
@@ -65,6 +65,30 @@ def with_randomize_copies(config: TaskConfig, copies: int) -> TaskConfig:
     return replace(config, randomize=replace(config.randomize, copies=copies))
 
 
+def with_control_dt(config: TaskConfig, control_dt: float, where: str = "control_dt") -> TaskConfig:
+    """``config`` with its ``[control] control_dt`` [s] replaced: ``anneal --control-dt``,
+    or a policy made at another control period than its task.toml's (``where`` names the
+    flag or the file in errors).
+
+    Raises:
+        ConfigError: the task's ``sim_dt`` does not divide ``control_dt``, or its
+            ``[randomize] latency_steps`` would outlast the actuator history kept.
+    """
+    ratio = control_dt / config.sim_dt
+    if control_dt < config.sim_dt or abs(ratio - round(ratio)) > 1e-9:
+        raise ConfigError(
+            f"{where} {control_dt} s: {config.path} steps the physics every sim_dt = "
+            f"{config.sim_dt} s, which must divide the control period; try a multiple of it"
+        )
+    latency = config.randomize.latency_steps[1] if config.randomize is not None else 0
+    if latency * control_dt > HISTORY_S + 1e-12:
+        raise ConfigError(
+            f"{where} {control_dt} s: {config.path}'s [randomize] latency_steps (up to "
+            f"{latency}) would last longer than the {HISTORY_S} s of actuator history kept"
+        )
+    return replace(config, control_dt=control_dt)
+
+
 def load_character(
     name_or_path: str | Path,
     terrain: str = "flat",
@@ -74,6 +98,7 @@ def load_character(
     effort_free: float | None = None,
     controller_overrides: Mapping[str, Any] | None = None,
     randomize_copies: int | None = None,
+    control_dt: float | None = None,
 ) -> Character:
     """Load a bundled character by name, or a model folder by path.
 
@@ -87,10 +112,14 @@ def load_character(
             settings, ``load_policy_character``).
         randomize_copies: replace the task's ``[randomize] copies`` (``anneal --copies``:
             with ``terrain_seeds``, the copies ride layouts 0 to N-1); None: keep it.
+        control_dt: replace the task's control period [s] (``anneal --control-dt``; a
+            policy's own, ``load_policy_character``); None: keep it.
     """
     config = load_task(character_dir(name_or_path), check_controller=controller_config)
     if randomize_copies is not None:
         config = with_randomize_copies(config, randomize_copies)
+    if control_dt is not None:
+        config = with_control_dt(config, control_dt)
     if effort_penalty is not None:
         config = replace(config, fitness=replace(config.fitness, effort_penalty=effort_penalty))
     if effort_free is not None:
@@ -202,11 +231,14 @@ def load_policy_character(
 ) -> Character:
     """The character ``policy`` runs on: its task.toml, with the controller settings a
     policy may hold for itself (``ControllerType.policy_settable``: an FDC policy whose
-    frequency was annealed) taken from the policy. ``source``: the policy's file, named
-    in errors."""
+    frequency was annealed) and its control period (a policy runs at the rate it was
+    made for, ``anneal --control-dt``) taken from the policy. ``source``: the policy's
+    file, named in errors."""
     overrides = policy_settings(policy.controller_type, policy.hyperparameters)
     folder = policy_character_dir(policy, source)
-    return load_character(folder, terrain, seed, servo, controller_overrides=overrides)
+    return load_character(
+        folder, terrain, seed, servo, controller_overrides=overrides, control_dt=policy.control_dt
+    )
 
 
 def policy_character_dir(policy: PolicyFile, source: Path | str | None = None) -> Path:
@@ -246,7 +278,8 @@ def policy_params(
     ``settable_may_differ``: the controller settings a policy may hold for itself
     (``ControllerType.policy_settable``) may differ from the character's, as long as its
     parameters fit the character's controller (``anneal --init`` of a fixed-frequency
-    FDC policy into a run that anneals the frequency).
+    FDC policy into a run that anneals the frequency); so may its control period (``anneal
+    --init`` of a policy made at another rate: its parameters are only a start).
 
     Raises:
         PolicyMismatchError: another character or model version, other joints, another
@@ -257,9 +290,8 @@ def policy_params(
         raise PolicyMismatchError(
             f"{where} the policy is for character {policy.character!r}, not {character.name!r}"
         )
-    check_policy_model(
-        character, where, policy.model_sha256, tuple(policy.joint_names), policy.control_dt
-    )
+    control_dt = character.config.control_dt if settable_may_differ else policy.control_dt
+    check_policy_model(character, where, policy.model_sha256, tuple(policy.joint_names), control_dt)
     if policy.controller_type != character.controller.type_name:
         raise PolicyMismatchError(
             f"{where} controller type {policy.controller_type!r}; the task uses "

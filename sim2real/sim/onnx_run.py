@@ -2,8 +2,8 @@
 
 An ONNX policy (``sim2real export``'s, or one trained elsewhere and wrapped by
 ``sim2real wrap-onnx``) names its character, joints, control period and observations in
-its metadata (policy/onnx_policy.py). ``onnx_character`` loads that character and
-checks the policy fits it (the model file's SHA-256, the joints, the control period);
+its metadata (policy/onnx_policy.py). ``onnx_character`` loads that character at the
+policy's control period and checks the policy fits it (the model file's SHA-256, the joints);
 its task then observes the policy's names (sim/observations.py), and ``OnnxController``
 runs the graph through onnxruntime for every simulation at every control step.
 """
@@ -21,13 +21,13 @@ from sim2real.sim.observations import ObservingTask
 
 
 def onnx_character(policy: OnnxPolicy, terrain: str = "flat", seed: int = 0) -> Character:
-    """The character ``policy`` runs on, observing what the policy reads.
+    """The character ``policy`` runs on, at the policy's control period, observing what
+    the policy reads.
 
     Raises:
-        PolicyMismatchError: another model version, other joints or another control
-            period than the character's.
+        PolicyMismatchError: another model version or other joints than the character's.
     """
-    character = load_character(policy.character, terrain, seed)
+    character = load_character(policy.character, terrain, seed, control_dt=policy.control_dt)
     check_policy_model(
         character,
         f"{policy.path}:",
