@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shlex
+from pathlib import Path
 
 from sim2real.characters import character_dir
 from sim2real.optim import Schedule
@@ -101,20 +102,32 @@ def test_adaptive_policy_records_its_optimizer_and_walks_farther(spider) -> None
 
 
 BOARD = character_dir("snowboarder") / "policy.json"
+BOARD_50HZ = character_dir("snowboarder") / "policy_50hz.json"
 BOARD_START = character_dir("snowboarder") / "policy_start.json"
 
 
-def test_snowboarder_policy_records_its_refinement_on_more_layouts() -> None:
-    """policy.json: policy_start.json refined by CMA-ES on 16 bump layouts, as its command
-    says; policy_start.json keeps the 8-layout command that made it."""
-    provenance = load_policy(BOARD).provenance
+def _refinement(policy: Path, init: Path, copies: int) -> list[str]:
+    """``policy``'s command: CMA-ES from ``init`` (its file and SHA-256 recorded) on
+    ``copies`` bump layouts, with the step size and generations it says."""
+    provenance = load_policy(policy).provenance
     argv = shlex.split(provenance["command"])
     assert argv[:3] == ["sim2real", "anneal", "snowboarder"]
-    assert argv[argv.index("--init") + 1] == "models/snowboarder/policy_start.json"
-    assert argv[argv.index("--copies") + 1] == "16" and "--randomize" in argv
-    assert provenance["init_policy"]["sha256"] == file_sha256(BOARD_START)
-    assert provenance["randomize"]["copies"] == 16
+    assert argv[argv.index("--init") + 1] == f"models/snowboarder/{init.name}"
+    assert argv[argv.index("--copies") + 1] == str(copies) and "--randomize" in argv
+    assert provenance["init_policy"]["sha256"] == file_sha256(init)
+    assert provenance["randomize"]["copies"] == copies
     assert provenance["cma"]["sigma0"] == float(argv[argv.index("--sigma0") + 1])
     assert provenance["iterations"] == int(argv[argv.index("--iterations") + 1])
+    return argv
+
+
+def test_snowboarder_policies_record_the_refinements_that_made_them() -> None:
+    """policy.json: policy_50hz.json refined at 100 Hz (--control-dt 0.01) on 16 bump
+    layouts; policy_50hz.json: policy_start.json refined on 16 layouts at the task's 50 Hz;
+    policy_start.json: the 8-layout run from scratch. Each records the period it runs at."""
+    argv = _refinement(BOARD, BOARD_50HZ, 16)
+    assert float(argv[argv.index("--control-dt") + 1]) == load_policy(BOARD).control_dt == 0.01
+    assert "--control-dt" not in _refinement(BOARD_50HZ, BOARD_START, 16)
+    assert load_policy(BOARD_50HZ).control_dt == load_policy(BOARD_START).control_dt == 0.02
     start = load_policy(BOARD_START).provenance
     assert "--init" not in start["command"] and start["randomize"]["copies"] == 8

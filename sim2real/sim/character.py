@@ -66,9 +66,8 @@ def with_randomize_copies(config: TaskConfig, copies: int) -> TaskConfig:
 
 
 def with_control_dt(config: TaskConfig, control_dt: float, where: str = "control_dt") -> TaskConfig:
-    """``config`` with its ``[control] control_dt`` [s] replaced: ``anneal --control-dt``,
-    or a policy made at another control period than its task.toml's (``where`` names the
-    flag or the file in errors).
+    """``config`` with its ``[control] control_dt`` [s] replaced: ``anneal --control-dt``
+    (``where``: what to name in errors), or the period a policy was made at.
 
     Raises:
         ConfigError: the task's ``sim_dt`` does not divide ``control_dt``, or its
