@@ -13,7 +13,9 @@ from sim2real.config.task import (
     RandomizeConfig,
     TaskConfig,
     UrdfConfig,
+    latency_fits_history,
     load_task,
+    steps_physics_evenly,
 )
 from sim2real.config.toml_table import TomlTable, read_toml
 
@@ -27,6 +29,8 @@ __all__ = [
     "TaskConfig",
     "TomlTable",
     "UrdfConfig",
+    "latency_fits_history",
     "load_task",
     "read_toml",
+    "steps_physics_evenly",
 ]

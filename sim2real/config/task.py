@@ -196,6 +196,20 @@ RANDOMIZE_SCORES = ("mean", "worst", "mean-spread")
 #: ask for; sim/servo.py sizes the MJCF actuator history to hold it
 HISTORY_S = 0.1
 
+
+def steps_physics_evenly(control_dt: float, sim_dt: float) -> bool:
+    """Whether the physics step ``sim_dt`` [s] divides the control period ``control_dt`` [s]
+    (a whole number of physics steps, at least one, per control step)."""
+    ratio = control_dt / sim_dt
+    return sim_dt <= control_dt and abs(ratio - round(ratio)) <= 1e-9
+
+
+def latency_fits_history(latency_steps: float, control_dt: float) -> bool:
+    """Whether ``latency_steps`` control steps of ``control_dt`` [s] fit in the
+    ``HISTORY_S`` of actuator history kept."""
+    return latency_steps * control_dt <= HISTORY_S + 1e-12
+
+
 #: the parameter groups an ``[anneal.step]`` table sets a step constant k for: those of
 #: every controller's parameter space (FDC: offset, amplitude, phase, frequency; MLP:
 #: weight, bias). tests/controllers/test_registry.py checks that each registered
@@ -241,8 +255,7 @@ def load_task(
     control = root.table("control")
     control_dt = control.number("control_dt", 0.02, positive=True)
     sim_dt = control.number("sim_dt", 0.002, positive=True)
-    ratio = control_dt / sim_dt
-    if sim_dt > control_dt or abs(ratio - round(ratio)) > 1e-9:
+    if not steps_physics_evenly(control_dt, sim_dt):
         raise ConfigError(
             f"{control.where('sim_dt')}: {sim_dt} s must divide control_dt = {control_dt} s"
         )
@@ -376,7 +389,7 @@ def _randomize_config(table: TomlTable, control_dt: float) -> RandomizeConfig | 
             f"{table.where('latency_steps')}: expected whole control steps >= 0, "
             f"got {list(latency)}"
         )
-    if latency[1] * control_dt > HISTORY_S + 1e-12:
+    if not latency_fits_history(latency[1], control_dt):
         raise ConfigError(
             f"{table.where('latency_steps')}: {int(latency[1])} steps of {control_dt} s exceed "
             f"the {HISTORY_S} s of actuator history sim2real keeps"

@@ -15,7 +15,13 @@ import numpy as np
 
 from sim2real import __version__
 from sim2real.characters import character_dir, models_root
-from sim2real.config import HISTORY_S, TaskConfig, load_task
+from sim2real.config import (
+    HISTORY_S,
+    TaskConfig,
+    latency_fits_history,
+    load_task,
+    steps_physics_evenly,
+)
 from sim2real.controllers.base import Controller
 from sim2real.controllers.registry import (
     controller_config,
@@ -73,14 +79,13 @@ def with_control_dt(config: TaskConfig, control_dt: float, where: str = "control
         ConfigError: the task's ``sim_dt`` does not divide ``control_dt``, or its
             ``[randomize] latency_steps`` would outlast the actuator history kept.
     """
-    ratio = control_dt / config.sim_dt
-    if control_dt < config.sim_dt or abs(ratio - round(ratio)) > 1e-9:
+    if not steps_physics_evenly(control_dt, config.sim_dt):
         raise ConfigError(
             f"{where} {control_dt} s: {config.path} steps the physics every sim_dt = "
             f"{config.sim_dt} s, which must divide the control period; try a multiple of it"
         )
     latency = config.randomize.latency_steps[1] if config.randomize is not None else 0
-    if latency * control_dt > HISTORY_S + 1e-12:
+    if not latency_fits_history(latency, control_dt):
         raise ConfigError(
             f"{where} {control_dt} s: {config.path}'s [randomize] latency_steps (up to "
             f"{latency}) would last longer than the {HISTORY_S} s of actuator history kept"
