@@ -8,7 +8,7 @@ import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim2real.cli.anneal_checks import check_control_dt, check_copies, check_optimizer_flags
+from sim2real.cli.anneal_checks import check_optimizer_flags, check_task_overrides
 from sim2real.cli.anneal_fine_tune import add_fine_tune_flags, check_fine_tune_inputs
 from sim2real.cli.options import (
     SubParsers,
@@ -346,8 +346,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
     character_dir(args.character)
     check_terrain(args.terrain)
     check_optimizer_flags(args)
-    check_copies(args)
-    check_control_dt(args)
+    check_task_overrides(args)
     check_fine_tune_inputs(args)  # bad files fail before --out exists
     out = args.out or Path("runs") / f"{Path(args.character).name}-seed{args.seed}"
     prepare_out_dir(out, args.force)

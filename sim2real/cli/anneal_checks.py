@@ -9,30 +9,23 @@ import argparse
 from sim2real.errors import ConfigError
 
 
-def check_copies(args: argparse.Namespace) -> None:
-    """--copies needs --randomize and a task with a [randomize] section to take them from
-    (checked before the run directory is made)."""
-    if args.copies is None:
-        return
-    if not args.randomize:
+def check_task_overrides(args: argparse.Namespace) -> None:
+    """--copies needs --randomize and a task with a [randomize] section to take them from;
+    --control-dt must be a multiple of the task's sim_dt. The task.toml is read once, and
+    only when one of them is given (checked before the run directory is made)."""
+    if args.copies is not None and not args.randomize:
         raise ConfigError(f"--copies {args.copies} sets --randomize's copies; add --randomize")
-    from sim2real.characters import character_dir
-    from sim2real.config import load_task
-    from sim2real.sim.character import with_randomize_copies
-
-    with_randomize_copies(load_task(character_dir(args.character)), args.copies)
-
-
-def check_control_dt(args: argparse.Namespace) -> None:
-    """--control-dt must be a multiple of the task's sim_dt (checked before the run
-    directory is made)."""
-    if args.control_dt is None:
+    if args.copies is None and args.control_dt is None:
         return
     from sim2real.characters import character_dir
     from sim2real.config import load_task
-    from sim2real.sim.character import with_control_dt
+    from sim2real.sim.character import with_control_dt, with_randomize_copies
 
-    with_control_dt(load_task(character_dir(args.character)), args.control_dt, "--control-dt")
+    config = load_task(character_dir(args.character))
+    if args.copies is not None:
+        with_randomize_copies(config, args.copies)
+    if args.control_dt is not None:
+        with_control_dt(config, args.control_dt, "--control-dt")
 
 
 def check_optimizer_flags(args: argparse.Namespace) -> None:
