@@ -32,7 +32,10 @@ def register(sub: SubParsers) -> None:
         "terrain other than flat each trial gets its own ground. --passive runs the same "
         "character with every joint held at its home angle: the baseline. Effort: the "
         "hottest servo's mean squared load (force / stall torque)^2; for a character with "
-        "a bundled rig, the temperature that servo settles at (firmware_notes/thermal.md).",
+        "a bundled rig, the temperature that servo settles at (firmware_notes/thermal.md). "
+        "A set of trials is a sample: the mean distance comes with its standard error and "
+        "the rides without a fall with their 95 % (Wilson) interval; two sets of 20 can "
+        "differ by chance as much as two policies do.",
     )
     evaluate.add_argument(
         "policy",
@@ -84,10 +87,29 @@ def print_evaluation(summary: dict, as_json: bool) -> None:
     print(
         f"{summary['character']} on {summary['terrain']}, {summary['trials']} trials of "
         f"{summary['seconds']:g} s: distance mean {summary['distance_mean_m']:.3f} m "
-        f"(min {summary['distance_min_m']:.3f}, max {summary['distance_max_m']:.3f}), "
-        f"falls {summary['falls']}, diverged {summary['diverged']}, "
-        f"mean time {summary['time_mean_s']:.1f} s ({summary['controller']})"
+        f"(min {summary['distance_min_m']:.3f}, max {summary['distance_max_m']:.3f}"
+        + _standard_error_text(summary)
+        + f"), falls {summary['falls']}, diverged {summary['diverged']}, "
+        + _rides_up_text(summary)
+        + f"mean time {summary['time_mean_s']:.1f} s ({summary['controller']})"
         + _effort_text(summary)
+    )
+
+
+def _standard_error_text(summary: dict) -> str:
+    """``, standard error E`` of the mean distance, or nothing for one trial."""
+    se = summary.get("distance_se_m")
+    return "" if not se else f", standard error {se:.3f}"
+
+
+def _rides_up_text(summary: dict) -> str:
+    """``rides without a fall K/N (95 % interval L-H %), `` or nothing."""
+    if "rides_up" not in summary:
+        return ""
+    low, high = summary["rides_up_interval"]
+    return (
+        f"rides without a fall {summary['rides_up']}/{summary['trials']} "
+        f"(95 % interval {100 * low:.0f}-{100 * high:.0f} %), "
     )
 
 

@@ -51,6 +51,7 @@ from sim2real.sim.onnx_run import OnnxController, onnx_character
 from sim2real.sim.servo import deviate_model, load_servo_params
 from sim2real.sim.start import StartOffsets
 from sim2real.sim.terrain import check_terrain
+from sim2real.sim.trial_stats import standard_error, wilson_interval
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,12 @@ class Evaluation:
     steady_temperature_c: float | None = None
 
     def summary(self) -> dict[str, Any]:
-        """The JSON object ``evaluate --json`` prints."""
+        """The JSON object ``evaluate --json`` prints. ``distance_se_m``: the standard
+        error of the mean distance; ``rides_up``: trials that lasted the whole episode
+        (no fall, no divergence), with the 95 % Wilson interval of that fraction
+        (sim/trial_stats.py)."""
+        rides_up = int(np.sum(~(self.fell | self.diverged)))
+        low, high = wilson_interval(rides_up, len(self.distance))
         return {
             "character": self.character,
             "controller": "passive" if self.passive else "policy",
@@ -85,10 +91,13 @@ class Evaluation:
             "distance_mean_m": float(np.mean(self.distance)),
             "distance_min_m": float(np.min(self.distance)),
             "distance_max_m": float(np.max(self.distance)),
+            "distance_se_m": standard_error(self.distance),
             "lateral_mean_m": float(np.mean(self.lateral)),
             "fitness_mean": float(np.mean(self.fitness)),
             "falls": int(np.sum(self.fell)),
             "diverged": int(np.sum(self.diverged)),
+            "rides_up": rides_up,
+            "rides_up_interval": [low, high],
             "time_mean_s": float(np.mean(self.time)),
             "effort_mean": None if self.effort is None else float(np.mean(self.effort)),
             "effort_max": None if self.effort is None else float(np.max(self.effort)),
