@@ -34,7 +34,7 @@ def register(sub: SubParsers) -> None:
         "hottest servo's mean squared load (force / stall torque)^2; for a character with "
         "a bundled rig, the temperature that servo settles at (firmware_notes/thermal.md). "
         "A set of trials is a sample: the mean distance comes with its standard error and "
-        "the rides without a fall with their 95 % (Wilson) interval; two sets of 20 can "
+        "the trials without a fall with their 95 % (Wilson) interval; two sets of 20 can "
         "differ by chance as much as two policies do.",
     )
     evaluate.add_argument(
@@ -90,7 +90,7 @@ def print_evaluation(summary: dict, as_json: bool) -> None:
         f"(min {summary['distance_min_m']:.3f}, max {summary['distance_max_m']:.3f}"
         + _standard_error_text(summary)
         + f"), falls {summary['falls']}, diverged {summary['diverged']}, "
-        + _rides_up_text(summary)
+        + _trials_up_text(summary)
         + f"mean time {summary['time_mean_s']:.1f} s ({summary['controller']})"
         + _effort_text(summary)
     )
@@ -102,13 +102,13 @@ def _standard_error_text(summary: dict) -> str:
     return "" if not se else f", standard error {se:.3f}"
 
 
-def _rides_up_text(summary: dict) -> str:
-    """``rides without a fall K/N (95 % interval L-H %), `` or nothing."""
-    if "rides_up" not in summary:
+def _trials_up_text(summary: dict) -> str:
+    """``trials without a fall K/N (95 % interval L-H %), `` or nothing."""
+    if "trials_up" not in summary:
         return ""
-    low, high = summary["rides_up_interval"]
+    low, high = summary["trials_up_interval"]
     return (
-        f"rides without a fall {summary['rides_up']}/{summary['trials']} "
+        f"trials without a fall {summary['trials_up']}/{summary['trials']} "
         f"(95 % interval {100 * low:.0f}-{100 * high:.0f} %), "
     )
 

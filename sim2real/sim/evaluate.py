@@ -75,11 +75,11 @@ class Evaluation:
 
     def summary(self) -> dict[str, Any]:
         """The JSON object ``evaluate --json`` prints. ``distance_se_m``: the standard
-        error of the mean distance; ``rides_up``: trials that lasted the whole episode
+        error of the mean distance; ``trials_up``: the trials that lasted the whole episode
         (no fall, no divergence), with the 95 % Wilson interval of that fraction
         (sim/trial_stats.py)."""
-        rides_up = int(np.sum(~(self.fell | self.diverged)))
-        low, high = wilson_interval(rides_up, len(self.distance))
+        trials_up = int(np.sum(~(self.fell | self.diverged)))
+        low, high = wilson_interval(trials_up, len(self.distance))
         return {
             "character": self.character,
             "controller": "passive" if self.passive else "policy",
@@ -96,8 +96,8 @@ class Evaluation:
             "fitness_mean": float(np.mean(self.fitness)),
             "falls": int(np.sum(self.fell)),
             "diverged": int(np.sum(self.diverged)),
-            "rides_up": rides_up,
-            "rides_up_interval": [low, high],
+            "trials_up": trials_up,
+            "trials_up_interval": [low, high],
             "time_mean_s": float(np.mean(self.time)),
             "effort_mean": None if self.effort is None else float(np.mean(self.effort)),
             "effort_max": None if self.effort is None else float(np.max(self.effort)),

@@ -31,14 +31,14 @@ def test_standard_error_of_a_mean() -> None:
     assert standard_error(np.array([7.0])) == 0.0
 
 
-def test_evaluate_reports_rides_up_and_its_interval(capsys) -> None:
+def test_evaluate_reports_trials_up_and_its_interval(capsys) -> None:
     summary = evaluate_policy("cyclist", trials=3, seed=3, seconds=4.0, passive=True).summary()
     up = summary["trials"] - summary["falls"]  # a diverged trial counts as a fall too
-    assert summary["rides_up"] == up
-    low, high = summary["rides_up_interval"]
+    assert summary["trials_up"] == up
+    low, high = summary["trials_up_interval"]
     assert (low, high) == pytest.approx(wilson_interval(up, 3))
     assert summary["distance_se_m"] == pytest.approx(standard_error(summary["distance_m"]))
     print_evaluation(summary, as_json=False)
     out = capsys.readouterr().out
-    assert f"rides without a fall {up}/3 (95 % interval" in out
+    assert f"trials without a fall {up}/3 (95 % interval" in out
     assert "standard error" in out
