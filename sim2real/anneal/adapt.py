@@ -6,9 +6,9 @@ The loop a rig owner runs after a first walk, in four stages, each writing into
 1. **sysid**: the servo deviation and its uncertainty that replay the log best
    (sysid/) -> ``out/sysid/`` (servo_fit.toml, sysid.json, ...) and ``out/servo_fit.toml``;
 2. **fine-tune**: anneal the policy's parameters from where they are (``--init``) with a
-   cool schedule, on the fitted servos, randomized around the fit when the task has a
-   ``[randomize]`` table -> ``out/anneal/`` (a normal run folder, with its checkpoint)
-   and ``out/policy.json``;
+   cool schedule, at the policy's own control period, on the fitted servos, randomized
+   around the fit when the task has a ``[randomize]`` table -> ``out/anneal/`` (a normal
+   run folder, with its checkpoint) and ``out/policy.json``;
 3. **export**: ``out/policy.onnx``, verified against the numpy controller;
 4. **evaluate**: the old and the new policy on nominal and on fitted servos ->
    ``out/adapt.json`` (written last) and, when a plot function is given, ``out/adapt.png``.
@@ -336,7 +336,8 @@ def _fine_tune_stage(
         return resume_anneal(folder, progress, stop=stop)
     from sim2real.sim.character import load_character
 
-    character = load_policy(settings.policy).character
+    policy = load_policy(settings.policy)
+    character = policy.character
     config = load_character(character).config  # t_initial > its t_final: check_settings
     rate = (config.anneal.t_final / settings.t_initial) ** (1.0 / settings.iterations)
     folder.mkdir(parents=True, exist_ok=True)
@@ -353,6 +354,9 @@ def _fine_tune_stage(
         randomize=settings.randomize and config.randomize is not None,
         servo_params=str(fit_file),
         init_policy=str(settings.policy),
+        # the policy's own period: one trained at another rate than the task's (anneal
+        # --control-dt) is fine-tuned, and deployed again, at the rate it runs at
+        control_dt=None if policy.control_dt == config.control_dt else policy.control_dt,
         amplitude_limit=_amplitude_limit(settings),
         effort_penalty=settings.effort_penalty,
         effort_free=settings.effort_free,

@@ -206,3 +206,26 @@ def test_a_policy_of_another_character_than_the_rig_s_is_refused(
     assert main([*args, "--quiet"]) == 2
     assert "'cyclist'" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_policy_at_another_rate_is_fine_tuned_at_its_own(rig_log: Path, tmp_path: Path) -> None:
+    # a policy trained with anneal --control-dt runs at its own period; adapt must not
+    # hand back one at the task's (0.02 s) that deploy would then run at another rate
+    data = json.loads(SHIPPED.read_text())
+    data["control_dt"] = 0.01
+    slow = tmp_path / "policy_100hz.json"
+    slow.write_text(json.dumps(data))
+    settings = AdaptSettings(
+        log=rig_log,
+        policy=slow,
+        rig=default_rig_path(),
+        out=tmp_path / "adapted",
+        iterations=2,
+        sysid_iterations=8,
+        eval_trials=1,
+        threads=1,
+    )
+    result = adapt(settings, progress=False)
+    assert result.stopped_by is None
+    assert load_policy(settings.out / "policy.json").control_dt == 0.01
+    assert OnnxPolicy(settings.out / "policy.onnx").control_dt == pytest.approx(0.01)
