@@ -124,6 +124,7 @@ def _deploy(args: argparse.Namespace, stop: StopRequest) -> int:
     from sim2real.connect import EmulatorOptions, open_bus
     from sim2real.deploy.loop import DeployLoop
     from sim2real.deploy.telemetry import TelemetryWriter
+    from sim2real.hal.bus_bench import check_rate_fits_bus
     from sim2real.hal.usb_latency import LOW_LATENCY_MS, require_low_latency, slow_usb_advice
     from sim2real.policy.onnx_policy import OnnxPolicy
     from sim2real.rig import default_rig_path, load_rig
@@ -143,6 +144,7 @@ def _deploy(args: argparse.Namespace, stop: StopRequest) -> int:
     if usb_ms is not None and usb_ms > LOW_LATENCY_MS:
         print(f"sim2real deploy: warning: {slow_usb_advice(args.port, usb_ms)}", file=sys.stderr)
     policy = OnnxPolicy(args.policy)
+    check_rate_fits_bus(rig, policy.control_dt, str(args.policy))
     telemetry = TelemetryWriter(args.log, policy.joint_names)
     chain = (
         EmulatorOptions(

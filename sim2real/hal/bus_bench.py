@@ -24,7 +24,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from sim2real.errors import BusError, SafetyLimitExceeded
+from sim2real.errors import BusError, ConfigError, SafetyLimitExceeded
 from sim2real.hal.types import ServoBus, describe
 from sim2real.rig import RigConfig
 from sim2real.servos.models import XL430_W250
@@ -61,6 +61,32 @@ def bus_limit_hz(
     delays = return_delays_us if return_delays_us is not None else [rig.return_delay_us] * n
     wire = 10.0 * cycle_bytes(n, state_bytes=state_bytes) / rig.baud
     return 1.0 / (wire + sum(delays) * 1e-6)
+
+
+def check_rate_fits_bus(rig: RigConfig, control_dt: float, policy: str) -> None:
+    """Refuse a policy whose control rate the rig's bus cannot carry: every cycle would
+    overrun and the loop would skip cycles, running the policy slower than it was made
+    for. The limit is the wire's (``bus_limit_hz``), an upper bound: the host's own time
+    per cycle comes on top.
+
+    Args:
+        control_dt: the policy's control period [s].
+        policy: the policy's file, named in the error.
+
+    Raises:
+        ConfigError: ``bus_limit_hz(rig)`` is below ``1 / control_dt``.
+    """
+    rate_hz, limit_hz = 1.0 / control_dt, bus_limit_hz(rig)
+    if limit_hz >= rate_hz:
+        return
+    n = len(rig.joint_names)
+    raise ConfigError(
+        f"{rig.path}: baud = {rig.baud} (return_delay_us = {rig.return_delay_us}) carries at "
+        f"most {limit_hz:.0f} cycles/s of its {n} servos ({cycle_bytes(n)} bytes a cycle), "
+        f"below the {rate_hz:g} Hz of {policy}: every cycle would overrun. Set the servos "
+        "to 1 Mbps (`sim2real hw set-baud --id N --to 1000000`, or `hw setup-rig`), "
+        "write baud = 1000000 in the rig file, and lower return_delay_us if it is set"
+    )
 
 
 def hold_targets(bus: ServoBus, rig: RigConfig) -> dict[str, float]:

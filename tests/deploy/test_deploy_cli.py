@@ -91,3 +91,15 @@ def test_deploy_servo_params_need_the_emulator_physics(onnx_path: Path, tmp_path
     args = ["deploy", "--policy", str(onnx_path), "--emulator", "--physics"]
     assert main([*args, "--servo-params", str(tmp_path / "none.toml")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_a_rig_too_slow_for_the_policy_is_refused(onnx_path: Path, tmp_path: Path, capsys) -> None:
+    # servos left at the factory 57600 bit/s: 16 of them carry about 10 cycles/s, the
+    # spider's policy runs at 50 Hz; refused before the bus is opened, naming the fix
+    slow = tmp_path / "slow_rig.toml"
+    text = Path("hardware/spider_rig.toml").read_text()
+    slow.write_text(text.replace("baud = 1000000", "baud = 57600"))
+    assert main(["deploy", "--policy", str(onnx_path), "--rig", str(slow), "--mock"]) == 2
+    err = capsys.readouterr().err
+    assert f"{slow}: baud = 57600" in err and "cycles/s of its 16 servos" in err
+    assert "50 Hz" in err and "hw set-baud" in err
