@@ -27,6 +27,20 @@ def rig_log(tmp_path_factory) -> Path:
     return path
 
 
+def small_run(log: Path, out: Path, iterations: int, policy: Path = SHIPPED) -> AdaptSettings:
+    """An adapt run short enough for a test: a fit of 8 iterations, one evaluation trial."""
+    return AdaptSettings(
+        log=log,
+        policy=policy,
+        rig=default_rig_path(),
+        out=out,
+        iterations=iterations,
+        sysid_iterations=8,
+        eval_trials=1,
+        threads=1,
+    )
+
+
 def test_adapt_writes_a_policy_for_the_fitted_servos(rig_log: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "adapted"
     args = ["adapt", "--log", str(rig_log), "--policy", str(SHIPPED), "--out", str(out)]
@@ -51,16 +65,7 @@ def test_adapt_writes_a_policy_for_the_fitted_servos(rig_log: Path, tmp_path: Pa
 
 
 def test_a_stopped_adapt_continues_where_it_stopped(rig_log: Path, tmp_path: Path) -> None:
-    settings = AdaptSettings(
-        log=rig_log,
-        policy=SHIPPED,
-        rig=default_rig_path(),
-        out=tmp_path / "adapted",
-        iterations=4,
-        sysid_iterations=8,
-        eval_trials=1,
-        threads=1,
-    )
+    settings = small_run(rig_log, tmp_path / "adapted", 4)
     stop = StopRequest()
 
     def ctrl_c_in_the_fine_tune(stage: str) -> None:
@@ -126,16 +131,7 @@ def test_other_settings_in_the_same_out_are_refused_until_force(
 def test_a_stop_after_the_fine_tune_skips_export_and_evaluation(rig_log: Path, tmp_path: Path):
     """Ctrl-C after the fine-tune's last iteration: stopped (exit 130), no report; the rerun
     does what was left."""
-    settings = AdaptSettings(
-        log=rig_log,
-        policy=SHIPPED,
-        rig=default_rig_path(),
-        out=tmp_path / "adapted",
-        iterations=2,
-        sysid_iterations=8,
-        eval_trials=1,
-        threads=1,
-    )
+    settings = small_run(rig_log, tmp_path / "adapted", 2)
     for at in ("export", "evaluate"):
         stop = StopRequest()
 
@@ -215,16 +211,7 @@ def test_a_policy_at_another_rate_is_fine_tuned_at_its_own(rig_log: Path, tmp_pa
     data["control_dt"] = 0.01
     slow = tmp_path / "policy_100hz.json"
     slow.write_text(json.dumps(data))
-    settings = AdaptSettings(
-        log=rig_log,
-        policy=slow,
-        rig=default_rig_path(),
-        out=tmp_path / "adapted",
-        iterations=2,
-        sysid_iterations=8,
-        eval_trials=1,
-        threads=1,
-    )
+    settings = small_run(rig_log, tmp_path / "adapted", 2, policy=slow)
     result = adapt(settings, progress=False)
     assert result.stopped_by is None
     assert load_policy(settings.out / "policy.json").control_dt == 0.01
