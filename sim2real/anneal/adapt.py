@@ -226,7 +226,10 @@ def check_settings(settings: AdaptSettings) -> None:
     played = load_character(rig.character, settings.terrain)
     Replay(played, load_telemetry(settings.log), 1, 1)  # checks the log's joints
     policy = load_policy(settings.policy)
-    character = load_policy_character(policy)
+    try:  # e.g. a control period the task cannot run: name the file it came from
+        character = load_policy_character(policy, source=settings.policy)
+    except ConfigError as exc:
+        raise ConfigError(f"--policy {settings.policy}: {exc}") from exc
     if character.name != played.name:
         raise ConfigError(
             f"--policy {settings.policy}: is for character {character.name!r}, but the rig "

@@ -170,6 +170,21 @@ def test_a_policy_of_another_model_is_refused_before_the_fit(
     assert not out.exists()
 
 
+def test_a_policy_at_a_rate_the_task_cannot_run_is_refused_by_name(
+    rig_log: Path, tmp_path: Path, capsys
+) -> None:
+    data = json.loads(SHIPPED.read_text())
+    data["control_dt"] = 0.04  # the task's latency_steps (up to 3) outlast the history kept
+    slow = tmp_path / "policy_25hz.json"
+    slow.write_text(json.dumps(data))
+    out = tmp_path / "never"
+    args = ["adapt", "--log", str(rig_log), "--policy", str(slow), "--out", str(out)]
+    assert main([*args, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"--policy {slow}: control_dt 0.04 s" in err and "latency_steps" in err
+    assert not out.exists()
+
+
 def test_force_with_a_bad_input_keeps_the_run_it_would_clear(
     rig_log: Path, tmp_path: Path, capsys
 ) -> None:
