@@ -38,7 +38,7 @@ from sim2real.anneal.settings import AnnealSettings
 from sim2real.controllers.fdc import ADAPT_AMPLITUDE_LIMIT, DEFAULT_AMPLITUDE_LIMIT
 from sim2real.errors import ConfigError
 from sim2real.policy.onnx_export import export_policy
-from sim2real.policy.policy_file import atomic_write_text, load_policy
+from sim2real.policy.policy_file import PolicyFile, atomic_write_text, load_policy
 
 STAGES = ("sysid", "fine-tune", "export", "evaluate")
 REPORT = "adapt.json"
@@ -360,7 +360,7 @@ def _fine_tune_stage(
         # the policy's own period: one trained at another rate than the task's (anneal
         # --control-dt) is fine-tuned, and deployed again, at the rate it runs at
         control_dt=None if policy.control_dt == config.control_dt else policy.control_dt,
-        amplitude_limit=_amplitude_limit(settings),
+        amplitude_limit=_amplitude_limit(settings.amplitude_limit, policy),
         effort_penalty=settings.effort_penalty,
         effort_free=settings.effort_free,
         command=settings.command,
@@ -368,14 +368,14 @@ def _fine_tune_stage(
     return run_anneal(anneal, progress, stop=stop)
 
 
-def _amplitude_limit(settings: AdaptSettings) -> float | None:
-    """The fine-tune's amplitude limit: the setting's, for an FDC policy, never below the
-    policy's own (its amplitudes must fit); None for other controllers."""
-    policy = load_policy(settings.policy)
-    if policy.controller_type != "fdc" or settings.amplitude_limit is None:
+def _amplitude_limit(setting: float | None, policy: PolicyFile) -> float | None:
+    """The fine-tune's amplitude limit: ``setting`` (``--amplitude-limit``), for an FDC
+    ``policy``, never below the policy's own (its amplitudes must fit); None for other
+    controllers."""
+    if policy.controller_type != "fdc" or setting is None:
         return None
     own = float(policy.hyperparameters.get("amplitude_limit", DEFAULT_AMPLITUDE_LIMIT))
-    return max(settings.amplitude_limit, own)
+    return max(setting, own)
 
 
 def _evaluate_stage(
