@@ -41,6 +41,13 @@ def small_run(log: Path, out: Path, iterations: int, policy: Path = SHIPPED) -> 
     )
 
 
+def shipped_with(folder: Path, name: str, **fields: object) -> Path:
+    """A copy of the shipped policy with ``fields`` replaced, written to ``folder/name``."""
+    path = folder / name
+    path.write_text(json.dumps({**json.loads(SHIPPED.read_text()), **fields}))
+    return path
+
+
 def test_adapt_writes_a_policy_for_the_fitted_servos(rig_log: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "adapted"
     args = ["adapt", "--log", str(rig_log), "--policy", str(SHIPPED), "--out", str(out)]
@@ -159,10 +166,7 @@ def test_a_bad_t_initial_is_refused_before_the_fit(rig_log: Path, tmp_path: Path
 def test_a_policy_of_another_model_is_refused_before_the_fit(
     rig_log: Path, tmp_path: Path, capsys
 ) -> None:
-    data = json.loads(SHIPPED.read_text())
-    data["model_sha256"] = "0" * 64
-    other = tmp_path / "other_model.json"
-    other.write_text(json.dumps(data))
+    other = shipped_with(tmp_path, "other_model.json", model_sha256="0" * 64)
     out = tmp_path / "never"
     args = ["adapt", "--log", str(rig_log), "--policy", str(other), "--out", str(out)]
     assert main([*args, "--quiet"]) == 2
@@ -173,10 +177,8 @@ def test_a_policy_of_another_model_is_refused_before_the_fit(
 def test_a_policy_at_a_rate_the_task_cannot_run_is_refused_by_name(
     rig_log: Path, tmp_path: Path, capsys
 ) -> None:
-    data = json.loads(SHIPPED.read_text())
-    data["control_dt"] = 0.04  # the task's latency_steps (up to 3) outlast the history kept
-    slow = tmp_path / "policy_25hz.json"
-    slow.write_text(json.dumps(data))
+    # the task's latency_steps (up to 3) outlast the history kept at 0.04 s
+    slow = shipped_with(tmp_path, "policy_25hz.json", control_dt=0.04)
     out = tmp_path / "never"
     args = ["adapt", "--log", str(rig_log), "--policy", str(slow), "--out", str(out)]
     assert main([*args, "--quiet"]) == 2
@@ -222,11 +224,8 @@ def test_a_policy_of_another_character_than_the_rig_s_is_refused(
 def test_a_policy_at_another_rate_is_fine_tuned_at_its_own(rig_log: Path, tmp_path: Path) -> None:
     # a policy trained with anneal --control-dt runs at its own period; adapt must not
     # hand back one at the task's (0.02 s) that deploy would then run at another rate
-    data = json.loads(SHIPPED.read_text())
-    data["control_dt"] = 0.01
-    slow = tmp_path / "policy_100hz.json"
-    slow.write_text(json.dumps(data))
-    settings = small_run(rig_log, tmp_path / "adapted", 2, policy=slow)
+    fast = shipped_with(tmp_path, "policy_100hz.json", control_dt=0.01)
+    settings = small_run(rig_log, tmp_path / "adapted", 2, policy=fast)
     result = adapt(settings, progress=False)
     assert result.stopped_by is None
     assert load_policy(settings.out / "policy.json").control_dt == 0.01
