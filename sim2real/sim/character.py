@@ -31,6 +31,7 @@ from sim2real.controllers.registry import (
 )
 from sim2real.errors import ConfigError, PolicyMismatchError
 from sim2real.policy.policy_file import PolicyFile
+from sim2real.sim.numerics import numerics
 from sim2real.sim.rollout import EpisodeRunner
 from sim2real.sim.scene import Scene, file_sha256, load_scene
 from sim2real.sim.servo import ServoDeviation, deviate_model
@@ -175,8 +176,9 @@ def make_runner(
 
 
 def make_policy(character: Character, params: np.ndarray, provenance: dict[str, Any]) -> PolicyFile:
-    """The policy file for ``params`` of ``character``'s controller."""
-    provenance = {**provenance, "package_version": __version__}
+    """The policy file for ``params`` of ``character``'s controller; its provenance
+    records the package version and the numerics it was made with (sim/numerics.py)."""
+    provenance = {**provenance, "package_version": __version__, "numerics": numerics()}
     folder = character.config.path.parent.resolve()
     if folder.parent != models_root().resolve():  # not bundled: where to find it again
         provenance["model_dir"] = str(folder)

@@ -47,6 +47,7 @@ from sim2real.sim.character import (
     make_runner,
     policy_params,
 )
+from sim2real.sim.numerics import numerics
 from sim2real.sim.onnx_run import OnnxController, onnx_character
 from sim2real.sim.servo import deviate_model, load_servo_params
 from sim2real.sim.start import StartOffsets
@@ -77,7 +78,8 @@ class Evaluation:
         """The JSON object ``evaluate --json`` prints. ``distance_se_m``: the standard
         error of the mean distance; ``trials_up``: the trials that lasted the whole episode
         (no fall, no divergence), with the 95 % Wilson interval of that fraction
-        (sim/trial_stats.py)."""
+        (sim/trial_stats.py); ``numerics``: the versions and CPU features the rides were
+        computed with (sim/numerics.py: another CPU or numpy redraws chaotic rides)."""
         trials_up = int(np.sum(~(self.fell | self.diverged)))
         low, high = wilson_interval(trials_up, len(self.distance))
         return {
@@ -104,6 +106,7 @@ class Evaluation:
             "steady_temperature_c": _finite(self.steady_temperature_c),
             "distance_m": [float(d) for d in self.distance],
             "time_s": [float(t) for t in self.time],
+            "numerics": numerics(),
         }
 
 

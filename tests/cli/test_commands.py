@@ -8,6 +8,7 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sim2real.cli import main
@@ -63,6 +64,7 @@ def test_evaluate_json(tmp_path: Path, capsys) -> None:
         assert key in result
     assert result["character"] == "spider" and result["trials"] == 2 and result["seconds"] == 1.0
     assert result["distance_min_m"] <= result["distance_mean_m"] <= result["distance_max_m"]
+    assert result["numerics"]["numpy"] == np.__version__  # what the rides were computed with
 
 
 # --- bad input -------------------------------------------------------------------------

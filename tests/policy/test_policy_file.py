@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -38,6 +39,7 @@ def test_round_trip_is_exact(spider, saved) -> None:
     assert policy.control_dt == spider.config.control_dt
     assert policy.controller_type == "fdc"
     assert policy.provenance["seed"] == 9 and "package_version" in policy.provenance
+    assert policy.provenance["numerics"]["mujoco"] == mujoco.__version__
     assert len(policy.model_sha256) == 64
 
 
