@@ -5,7 +5,7 @@ import json
 import mujoco
 import numpy as np
 
-from sim2real.sim.numerics import numerics, numpy_simd
+from sim2real.sim.numerics import numerics, numpy_kernels
 
 
 def test_numerics_names_the_libraries_of_this_process():
@@ -15,9 +15,11 @@ def test_numerics_names_the_libraries_of_this_process():
     json.dumps(info)  # it goes into policy files and evaluate --json
 
 
-def test_numpy_simd_lists_only_extensions_numpy_reports_enabled():
-    from numpy._core._multiarray_umath import __cpu_features__ as features
+def test_numpy_kernels_are_the_baseline_and_the_dispatch_targets_this_cpu_runs():
+    from numpy._core import _multiarray_umath as umath
 
-    names = numpy_simd()
-    assert all(features[name] for name in names)
-    assert len(set(names)) == len(names)
+    kernels = numpy_kernels()
+    baseline = list(umath.__cpu_baseline__)
+    assert kernels[: len(baseline)] == baseline
+    for target in kernels[len(baseline) :]:
+        assert target in umath.__cpu_dispatch__ and umath.__cpu_features__[target]
