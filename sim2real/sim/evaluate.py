@@ -169,6 +169,33 @@ def _load(
     return load_policy_character(policy, terrain, seed, source=source)
 
 
+#: trials on layouts of their own that share one batch (bounds the models held at once)
+LAYOUTS_PER_BATCH = 32
+
+
+def _trial_groups(
+    flat: Character,
+    name: str | Path,
+    policy: PolicyFile | OnnxPolicy | None,
+    terrain: str,
+    seeds: list[int],
+) -> list[tuple[Character, list[int], list[Any]]]:
+    """The trials in batches: (the character of the batch's first trial, its trial
+    indices, the MjModel each of those trials rides). On ``flat`` every trial rides one
+    model; on a seeded terrain trial i rides layout ``seeds[i]``, up to
+    ``LAYOUTS_PER_BATCH`` layouts to a batch, each simulation on its own model: a ride
+    comes out the same, bit for bit, as alone (tests/sim/test_evaluate_batches.py), at
+    less Python overhead per control step."""
+    if terrain == "flat":
+        return [(flat, list(range(len(seeds))), [flat.scene.model])]
+    groups = []
+    for first in range(0, len(seeds), LAYOUTS_PER_BATCH):
+        rows = list(range(first, min(first + LAYOUTS_PER_BATCH, len(seeds))))
+        characters = [_load(name, policy, terrain, seeds[i]) for i in rows]
+        groups.append((characters[0], rows, [c.scene.model for c in characters]))
+    return groups
+
+
 def _passive_controller(character: Character) -> HoldController:
     """Every joint held at its home angle."""
     hold = character.scene.home_qpos[character.scene.joint_qpos_adr]
@@ -217,22 +244,21 @@ def evaluate_policy(
     noise = np.stack([trial_noise(flat, seed, i) for i in range(trials)])
     starts = start_offsets(flat, trials, seed)
     seeds = [seed + i for i in range(trials)]
-    if terrain == "flat":
-        groups = [(flat, list(range(trials)))]
-    else:
-        groups = [(_load(name, policy, terrain, s), [i]) for i, s in enumerate(seeds)]
     results: dict[str, np.ndarray] = {
         key: np.zeros(trials)
         for key in ("distance", "lateral", "fitness", "fell", "diverged", "effort")
     }
     steps = np.zeros(trials)
-    for character, rows in groups:
-        if deviation is not None:
-            deviate_model(character.scene.model, deviation)
+    for character, rows, layouts in _trial_groups(flat, name, policy, terrain, seeds):
+        for model in layouts:
+            if deviation is not None:
+                deviate_model(model, deviation)
         controller: Controller | None = _passive_controller(character) if passive else None
         if isinstance(policy, OnnxPolicy) and not passive:
             controller = OnnxController(policy)
         runner = make_runner(character, len(rows), threads, controller=controller)
+        if len(layouts) > 1:
+            runner.batch.set_models(layouts)  # trial i rides its own layout
         start = starts.take(rows)
         batch = runner.run(np.repeat(params[None], len(rows), axis=0), seconds, noise[rows], start)
         for key in results:
