@@ -49,6 +49,7 @@ from sim2real.sim.character import (
 )
 from sim2real.sim.numerics import numerics
 from sim2real.sim.onnx_run import OnnxController, onnx_character
+from sim2real.sim.scene import load_scene
 from sim2real.sim.servo import deviate_model, load_servo_params
 from sim2real.sim.start import StartOffsets
 from sim2real.sim.terrain import check_terrain
@@ -183,16 +184,18 @@ def _trial_groups(
     """The trials in batches: (the character of the batch's first trial, its trial
     indices, the MjModel each of those trials rides). On ``flat`` every trial rides one
     model; on a seeded terrain trial i rides layout ``seeds[i]``, up to
-    ``LAYOUTS_PER_BATCH`` layouts to a batch, each simulation on its own model: a ride
-    comes out the same, bit for bit, as alone (tests/sim/test_evaluate_batches.py), at
-    less Python overhead per control step."""
+    ``LAYOUTS_PER_BATCH`` layouts to a batch, each simulation on its own model (the
+    other layouts' scenes loaded as ``anneal --randomize`` loads its copies', engines.py
+    ``terrain_models``): a ride comes out the same, bit for bit, as alone
+    (tests/sim/test_evaluate_batches.py), at less Python overhead per control step."""
     if terrain == "flat":
         return [(flat, list(range(len(seeds))), [flat.scene.model])]
     groups = []
     for first in range(0, len(seeds), LAYOUTS_PER_BATCH):
         rows = list(range(first, min(first + LAYOUTS_PER_BATCH, len(seeds))))
-        characters = [_load(name, policy, terrain, seeds[i]) for i in rows]
-        groups.append((characters[0], rows, [c.scene.model for c in characters]))
+        character = _load(name, policy, terrain, seeds[first])
+        others = [load_scene(character.config, terrain, seeds[i]).model for i in rows[1:]]
+        groups.append((character, rows, [character.scene.model, *others]))
     return groups
 
 
@@ -250,8 +253,8 @@ def evaluate_policy(
     }
     steps = np.zeros(trials)
     for character, rows, layouts in _trial_groups(flat, name, policy, terrain, seeds):
-        for model in layouts:
-            if deviation is not None:
+        if deviation is not None:
+            for model in layouts:
                 deviate_model(model, deviation)
         controller: Controller | None = _passive_controller(character) if passive else None
         if isinstance(policy, OnnxPolicy) and not passive:
