@@ -34,6 +34,7 @@ FLOORS: dict[str, int] = {
     "envs": 8,
     "connect": 8,
     "viz": 9,
+    "rl": 9,
     "bench": 10,
     "bench_optimizers": 10,
     "demo": 10,

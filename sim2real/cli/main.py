@@ -26,6 +26,7 @@ from sim2real.cli import (
     hw,
     importers,
     play,
+    ppo,
     sysid,
     wrap_onnx,
 )
@@ -50,6 +51,7 @@ REGISTRARS: tuple[Callable[[SubParsers], None], ...] = (
     importers.register,
     sysid.register,
     adapt.register,
+    ppo.register,
 )
 """Every command family, in the order ``sim2real --help`` lists them."""
 

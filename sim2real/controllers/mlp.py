@@ -283,4 +283,5 @@ CONTROLLER = ControllerType(
     build=build,
     from_hyperparameters=from_hyperparameters,
     onnx_graph=onnx_graph,
+    policy_settable=("hidden",),
 )

@@ -164,9 +164,13 @@ class BatchEpisodes:
 
     def observe(self, ids: np.ndarray | None = None) -> np.ndarray:
         """(len(ids), n_obs) observations of simulations ``ids`` (None: all)."""
+        return self.observations.observe(self.state(ids))
+
+    def state(self, ids: np.ndarray | None = None) -> SimState:
+        """The simulations' state (``ids``; None: all), to observe other names with."""
         rows = slice(None) if ids is None else ids
-        return self.observations.observe(
-            SimState(self._qpos[rows], self._qvel[rows], self._xpos[rows], self._sensordata[rows])
+        return SimState(
+            self._qpos[rows], self._qvel[rows], self._xpos[rows], self._sensordata[rows]
         )
 
     # --- step ----------------------------------------------------------------------

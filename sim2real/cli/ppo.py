@@ -1,0 +1,203 @@
+"""``sim2real ppo``: fine-tune an MLP policy by proximal policy optimization."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+from dataclasses import replace
+from pathlib import Path
+
+from sim2real.cli.options import (
+    TERRAIN_HELP,
+    SubParsers,
+    add_threads,
+    int_at_least,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
+from sim2real.errors import ConfigError
+
+
+def _unit_interval(text: str) -> float:
+    value = positive_float(text)
+    if value >= 1.0:
+        raise argparse.ArgumentTypeError(f"must be below 1, got {value}")
+    return value
+
+
+def register(sub: SubParsers) -> None:
+    """Add ``ppo`` to the CLI's subcommands."""
+    ppo = sub.add_parser(
+        "ppo",
+        help="fine-tune an MLP policy (snowboarder, cyclist) by PPO on many layouts",
+        description="Proximal policy optimization from a policy.json's network: many "
+        "simulations at once, each on its own terrain layout, the network's outputs "
+        "sampled around its mean; reward the path [m] plus --alive [m/s] for every second "
+        "up, so a fall costs the ride it ends. Every --checkpoint-every iterations it "
+        "writes DIR/policy.json (the network's mean), scores it on validation layouts "
+        "used nowhere in training (evaluate's --trials/--seed) into DIR/ppo.csv, and saves "
+        "DIR/checkpoint.npz/.json; `--resume DIR` goes on exactly as a run never stopped. "
+        "Ctrl-C, SIGTERM or SIGHUP abandon the iteration in flight and keep the last "
+        "checkpoint (exit 130/143/129). Needs no extra packages (numpy).",
+    )
+    ppo.add_argument("policy", nargs="?", type=Path, help="the MLP policy.json to start from")
+    ppo.add_argument("--out", type=Path, help="the run's folder (required unless --resume)")
+    ppo.add_argument("--resume", type=Path, metavar="DIR", help="go on with the run in DIR")
+    ppo.add_argument(
+        "--terrain", default="rough", help=f"{TERRAIN_HELP} (default rough: the bump field)"
+    )
+    ppo.add_argument(
+        "--layouts",
+        type=positive_int,
+        default=64,
+        help="simulations stepped together, simulation k on layout k of the terrain (default 64)",
+    )
+    ppo.add_argument(
+        "--iterations",
+        type=positive_int,
+        default=500,
+        help="PPO iterations, each --steps control steps of every simulation (default 500: "
+        "about 30 minutes for the snowboarder on 2 cores)",
+    )
+    ppo.add_argument(
+        "--steps", type=positive_int, default=128, help="control steps per iteration (128)"
+    )
+    ppo.add_argument("--seed", type=int, default=0, help="random seed (starts, sampling, critic)")
+    ppo.add_argument(
+        "--alive",
+        type=non_negative_float,
+        default=8.0,
+        metavar="M_PER_S",
+        help="reward for staying up, in metres per second up (default 8: a second up is "
+        "worth 8 m of path)",
+    )
+    ppo.add_argument(
+        "--gamma",
+        type=_unit_interval,
+        default=0.997,
+        help="discount per control step (default 0.997: about 3 s at 100 Hz)",
+    )
+    ppo.add_argument(
+        "--std",
+        type=positive_float,
+        default=0.3,
+        help="initial sampling standard deviation of the network's pre-tanh outputs (0.3)",
+    )
+    ppo.add_argument(
+        "--lr", type=positive_float, default=5e-4, help="the actor's Adam step size (5e-4)"
+    )
+    ppo.add_argument(
+        "--warmup",
+        type=non_negative_int,
+        default=30,
+        help="iterations that train the critic alone before the policy moves (30)",
+    )
+    ppo.add_argument(
+        "--widen",
+        type=non_negative_int,
+        default=0,
+        help="hidden units to add to a one-hidden-layer network (their output weights "
+        "start at 0, so the policy starts unchanged; default 0)",
+    )
+    ppo.add_argument(
+        "--checkpoint-every",
+        type=positive_int,
+        default=25,
+        help="iterations between checkpoints and validations (25)",
+    )
+    ppo.add_argument(
+        "--validate-trials",
+        type=int_at_least(1),
+        default=40,
+        help="validation layouts (evaluate --trials; default 40)",
+    )
+    ppo.add_argument(
+        "--validate-seed",
+        type=int,
+        default=20000,
+        help="first validation layout (evaluate --seed; default 20000)",
+    )
+    ppo.add_argument(
+        "--episode-seconds",
+        type=positive_float,
+        default=None,
+        help="training episodes' length [s] (default: the task's; validation rides that)",
+    )
+    add_threads(ppo)
+    ppo.add_argument("--quiet", action="store_true", help="a line per checkpoint only")
+    ppo.set_defaults(run=run_ppo_command)
+
+
+def run_ppo_command(args: argparse.Namespace) -> int:
+    """Run ``ppo``; exit status (128 + the signal's number when stopped by one)."""
+    from sim2real.anneal.interrupt import StopRequest, install_stop
+    from sim2real.rl.checkpoint import read_checkpoint
+    from sim2real.rl.run import run_ppo
+    from sim2real.rl.settings import PpoSettings
+    from sim2real.sim.terrain import check_terrain
+
+    if args.resume is not None:
+        if args.policy is not None:
+            raise ConfigError(
+                f"--resume takes the policy and settings from DIR; drop {args.policy}"
+            )
+        settings, state = read_checkpoint(args.resume)
+        settings = replace(settings, threads=args.threads)  # results do not depend on it
+        out = args.resume
+    else:
+        if args.policy is None or args.out is None:
+            raise ConfigError(
+                "name the policy to fine-tune and --out DIR (e.g. `sim2real ppo "
+                "models/snowboarder/policy.json --out runs/ppo`), or --resume DIR"
+            )
+        if (args.out / "checkpoint.json").exists():
+            raise ConfigError(
+                f"{args.out} holds a run already; --resume {args.out} goes on with it, or "
+                "choose another --out"
+            )
+        check_terrain(args.terrain)
+        if not args.policy.is_file():
+            raise ConfigError(f"{args.policy}: no such policy file")
+        settings = PpoSettings(
+            init=str(args.policy),
+            out=str(args.out),
+            terrain=args.terrain,
+            layouts=args.layouts,
+            iterations=args.iterations,
+            steps=args.steps,
+            seed=args.seed,
+            alive=args.alive,
+            gamma=args.gamma,
+            std=args.std,
+            lr_actor=args.lr,
+            warmup=args.warmup,
+            widen=args.widen,
+            checkpoint_every=args.checkpoint_every,
+            validate_trials=args.validate_trials,
+            validate_seed=args.validate_seed,
+            threads=args.threads,
+            seconds=args.episode_seconds,
+            command="sim2real " + shlex.join(args.argv),
+        )
+        state = None
+        out = args.out
+    stop = StopRequest()
+    restore = install_stop(stop, out)
+    try:
+        summary = run_ppo(settings, stop, state, each_iteration=not args.quiet)
+    finally:
+        restore()
+    if summary.stopped:
+        print(
+            f"stopped; the checkpoint of iteration {summary.iterations} stands: "
+            f"`sim2real ppo --resume {out}` goes on from there"
+        )
+        return stop.exit_status or 130
+    print(
+        f"{out}/policy.json: {summary.iterations} iterations; validation "
+        f"{summary.validation_distance_m:.1f} m, {summary.validation_up} of "
+        f"{settings.validate_trials} without a fall"
+    )
+    return 0

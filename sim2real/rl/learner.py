@@ -1,0 +1,175 @@
+"""The learner of a PPO run: the policy's own network as the actor, a critic, their
+optimizers, and the policy file they make.
+
+The actor is the MLP policy's network (optionally widened); the critic reads the
+policy's inputs and every actuated joint's angle and rate (``critic_names``), which the
+policy need not read: the critic only trains.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim2real.errors import ConfigError
+from sim2real.optim.ppo import Adam, Batch, Mlp, PpoConfig, ppo_update
+from sim2real.policy.policy_file import load_policy, save_policy
+from sim2real.rl.settings import PpoSettings
+from sim2real.sim.character import (
+    Character,
+    load_character,
+    load_policy_character,
+    make_policy,
+    policy_character_dir,
+    policy_params,
+)
+from sim2real.sim.observations import QPOS, QVEL
+
+Layers = list[tuple[np.ndarray, np.ndarray]]
+
+
+def policy_layers(params: dict[str, Any]) -> Layers:
+    """(W, b) per layer of an MLP policy file's ``params``."""
+    return [
+        (np.asarray(layer["weight"], float), np.asarray(layer["bias"], float))
+        for layer in params["layers"]
+    ]
+
+
+def widen_layers(layers: Layers, extra: int, rng: np.random.Generator, limit: float) -> Layers:
+    """``extra`` hidden units added to a one-hidden-layer network: input weights and
+    biases drawn in ±0.3 (within ``limit``), output weights 0, so its outputs are
+    unchanged."""
+    if extra == 0:
+        return layers
+    if len(layers) != 2:
+        raise ConfigError(
+            f"--widen adds units to a network of one hidden layer; this one has {len(layers) - 1}"
+        )
+    (w1, b1), (w2, b2) = layers
+    scale = min(0.3, limit)
+    w1 = np.vstack([w1, rng.uniform(-scale, scale, (extra, w1.shape[1]))])
+    b1 = np.concatenate([b1, rng.uniform(-scale, scale, extra)])
+    w2 = np.hstack([w2, np.zeros((w2.shape[0], extra))])
+    return [(w1, b1), (w2, b2)]
+
+
+def critic_names(character: Character) -> tuple[str, ...]:
+    """What the critic reads besides the policy's inputs: ``qpos:``/``qvel:`` of every
+    actuated joint."""
+    return tuple(n for j in character.scene.joint_names for n in (QPOS + j, QVEL + j))
+
+
+def critic_scale(character: Character) -> np.ndarray:
+    """The scales of ``critic_names``: each joint's half range [rad], then 5 rad/s."""
+    half = 0.5 * np.diff(character.scene.joint_range, axis=1)[:, 0]
+    return np.ravel(np.column_stack([half, np.full(len(half), 5.0)]))
+
+
+class Learner:
+    """Actor, critic and optimizers, from ``settings.init``; ``rng`` draws the widened
+    units and the critic's first weights (and later the minibatches).
+
+    Raises:
+        ConfigError: the policy is not an MLP one, or --widen on a deeper network.
+        PolicyMismatchError: a policy for another version of the character's model.
+    """
+
+    def __init__(self, settings: PpoSettings, rng: np.random.Generator) -> None:
+        self.settings = s = settings
+        self.rng = rng
+        source = Path(s.init)
+        policy = load_policy(source)
+        if policy.controller_type != "mlp":
+            raise ConfigError(
+                f"{source}: a {policy.controller_type!r} policy; `sim2real ppo` fine-tunes MLP "
+                "policies (the snowboarder's and the cyclist's); anneal the others"
+            )
+        base = load_policy_character(policy, s.terrain, 0, source=source)
+        policy_params(base, policy, source)  # refuses a policy for another model version
+        hyper = policy.hyperparameters
+        limit = float(hyper["weight_limit"])
+        layers = widen_layers(policy_layers(policy.params), s.widen, rng, limit)
+        hidden = tuple(len(b) for _, b in layers[:-1])
+        self.character = load_character(
+            policy_character_dir(policy, source),
+            s.terrain,
+            0,
+            controller_overrides={"hidden": hidden},
+            control_dt=policy.control_dt,
+        )
+        self.observation_names = tuple(hyper["observation_names"])
+        self.scale = np.asarray(hyper["observation_scale"], float)
+        self.actor = Mlp(layers)
+        self.log_std = np.full(layers[-1][1].shape[0], np.log(s.std))
+        n_critic = len(self.observation_names) + len(critic_names(self.character))
+        self.critic = Mlp.random([n_critic, *s.critic_hidden, 1], rng, out_scale=0.1)
+        self.opt_actor = Adam([*self.actor.params(), self.log_std], s.lr_actor)
+        self.opt_critic = Adam(self.critic.params(), s.lr_critic)
+        self.cfg = PpoConfig(
+            epochs=s.epochs,
+            minibatch=s.minibatch,
+            lr_actor=s.lr_actor,
+            lr_critic=s.lr_critic,
+            weight_limit=limit,
+        )
+
+    def features(self, obs: np.ndarray) -> np.ndarray:
+        """The network's inputs: observations over their scales (as the MLP divides them)."""
+        return obs / self.scale
+
+    def params(self) -> np.ndarray:
+        """The MLP controller's parameter vector of the actor's mean."""
+        layers = [{"weight": w.tolist(), "bias": b.tolist()} for w, b in self.actor.layers]
+        return self.character.controller.params_from_json({"layers": layers})
+
+    def write_policy(self, path: Path, iteration: int) -> Path:
+        """The actor's mean as a policy file at ``path``, its provenance the command."""
+        s = self.settings
+        provenance = {
+            "command": s.command,
+            "trainer": "ppo",
+            "init": s.init,
+            "iterations": iteration,
+            "settings": {k: v for k, v in vars(s).items() if k not in ("command", "out")},
+        }
+        save_policy(make_policy(self.character, self.params(), provenance), path)
+        return path
+
+    def update(self, batch: Batch, iteration: int) -> dict[str, float]:
+        """PPO's update on one iteration's ``batch`` (the critic alone in the warm-up)."""
+        train_actor = iteration >= self.settings.warmup
+        return ppo_update(
+            self.actor,
+            self.log_std,
+            self.critic,
+            self.opt_actor,
+            self.opt_critic,
+            batch,
+            self.cfg,
+            self.rng,
+            train_actor,
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every array of the learner's state, by name (the checkpoint's NPZ)."""
+        out: dict[str, np.ndarray] = {"log_std": self.log_std}
+        for name, net in (("actor", self.actor), ("critic", self.critic)):
+            for i, a in enumerate(net.params()):
+                out[f"{name}{i}"] = a
+        for name, opt in (("opt_actor", self.opt_actor), ("opt_critic", self.opt_critic)):
+            for key, a in opt.state().items():
+                out[f"{name}_{key}"] = a
+        return out
+
+    def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore what ``arrays`` returned."""
+        self.log_std[...] = arrays["log_std"]
+        for name, net in (("actor", self.actor), ("critic", self.critic)):
+            for i, a in enumerate(net.params()):
+                a[...] = arrays[f"{name}{i}"]
+        for name, opt in (("opt_actor", self.opt_actor), ("opt_critic", self.opt_critic)):
+            prefix = f"{name}_"
+            opt.load({k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)})

@@ -1,0 +1,72 @@
+"""What a PPO run needs (saved in its checkpoint) and what it reports."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class PpoSettings:
+    """What a run needs; saved in its checkpoint (``--resume`` reads them back).
+
+    Attributes:
+        init: the policy.json fine-tuned (an MLP policy).
+        out: the run's folder.
+        terrain: the ground; the simulations ride layouts 0 to ``layouts`` - 1 of it.
+        layouts: simulations stepped together, one layout each.
+        iterations: PPO iterations; each collects ``steps`` control steps of every simulation.
+        seed: the one random generator's seed (starts, sampling, critic, minibatches).
+        alive: reward [m/s] for staying up, on top of the path [m].
+        gamma, lam: discount per control step and GAE's lambda.
+        std: the sampling's initial standard deviation (of the pre-tanh outputs).
+        warmup: iterations that train the critic alone, before the actor moves.
+        widen: hidden units added to a one-hidden-layer network (their output weights
+            start at 0: the policy is unchanged until PPO moves them).
+        checkpoint_every: iterations between checkpoints and validations.
+        validate_trials, validate_seed: the validation layouts (``evaluate --trials
+            --seed``).
+        threads: mujoco.batch worker threads (0: all CPUs); results do not depend on it.
+        seconds: the training episodes' length [s] (None: the task's); validation rides
+            the task's length.
+        lr_actor, lr_critic, epochs, minibatch: the update's (optim/ppo.py PpoConfig).
+        command: the command line, recorded in the policy's provenance.
+        critic_hidden: the critic's hidden layer sizes.
+    """
+
+    init: str
+    out: str
+    terrain: str = "rough"
+    layouts: int = 64
+    iterations: int = 500
+    steps: int = 128
+    seed: int = 0
+    alive: float = 8.0
+    gamma: float = 0.997
+    lam: float = 0.95
+    std: float = 0.3
+    warmup: int = 30
+    widen: int = 0
+    checkpoint_every: int = 25
+    validate_trials: int = 40
+    validate_seed: int = 20000
+    threads: int = 0
+    seconds: float | None = None
+    lr_actor: float = 5e-4
+    lr_critic: float = 1e-3
+    epochs: int = 8
+    minibatch: int = 1024
+    command: str = ""
+    critic_hidden: tuple[int, ...] = field(default=(64, 64))
+
+
+@dataclass
+class PpoSummary:
+    """What a run did: the iteration of its last checkpoint, that checkpoint's validation
+    (None on a resumed run stopped before its first), whether a stop request ended it."""
+
+    out: Path
+    iterations: int
+    validation_distance_m: float | None
+    validation_up: int | None
+    stopped: bool

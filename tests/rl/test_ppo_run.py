@@ -1,0 +1,168 @@
+"""``sim2real ppo`` (anneal/ppo_run.py, cli/ppo.py): what a run writes, that a stopped and
+resumed run ends as one never stopped, widening, and the errors a user meets."""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim2real.anneal.interrupt import StopRequest
+from sim2real.cli.main import main
+from sim2real.policy.policy_file import load_policy
+from sim2real.rl.checkpoint import read_checkpoint
+from sim2real.rl.learner import widen_layers
+from sim2real.rl.run import run_ppo
+from sim2real.rl.settings import PpoSettings
+from sim2real.sim.character import load_policy_character, policy_params
+from sim2real.sim.evaluate import evaluate_policy
+
+ROOT = Path(__file__).resolve().parents[2]
+SNOWBOARDER = ROOT / "models" / "snowboarder" / "policy.json"
+SMALL = dict(
+    terrain="flat",
+    layouts=3,
+    steps=8,
+    iterations=4,
+    checkpoint_every=2,
+    validate_trials=1,
+    warmup=1,
+    threads=1,
+    seconds=0.05,  # 5 control steps: episodes end (truncated) inside every iteration
+    minibatch=8,
+    epochs=2,
+)
+
+
+def _settings(out: Path, **kw) -> PpoSettings:
+    return PpoSettings(init=str(SNOWBOARDER), out=str(out), **{**SMALL, **kw})
+
+
+def _rows(out: Path) -> list[dict[str, str]]:
+    with open(out / "ppo.csv", encoding="utf-8") as handle:
+        return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(handle)]
+
+
+def test_a_run_writes_a_policy_that_evaluates_its_log_and_its_checkpoint(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    summary = run_ppo(_settings(out), say=lambda line: None)
+    assert summary.iterations == 4 and not summary.stopped
+    rows = _rows(out)
+    assert [int(r["iteration"]) for r in rows] == [0, 2, 4]
+    assert int(rows[-1]["episodes"]) > 0  # episodes ended (and were started anew)
+    assert 0.0 <= float(rows[-1]["fell"]) <= 1.0
+    policy = load_policy(out / "policy.json")
+    assert policy.provenance["trainer"] == "ppo" and policy.provenance["iterations"] == 4
+    assert "numerics" in policy.provenance
+    start = load_policy(SNOWBOARDER)
+    assert policy.params != start.params  # PPO moved the network
+    assert policy.control_dt == start.control_dt
+    e = evaluate_policy(out / "policy.json", "flat", 1, 20000)
+    assert float(rows[-1]["validation_distance_m"]) == pytest.approx(e.distance[0], abs=1e-3)
+    settings, state = read_checkpoint(out)
+    assert settings == _settings(out) and state["iteration"] == 4
+
+
+def test_a_stopped_run_resumed_ends_as_one_never_stopped(tmp_path: Path) -> None:
+    whole, stopped = tmp_path / "whole", tmp_path / "stopped"
+    run_ppo(_settings(whole), say=lambda line: None)
+    stop = StopRequest()
+
+    def say(line: str) -> None:
+        if line.startswith("iteration 3/"):
+            stop.request(signal.SIGTERM)
+
+    summary = run_ppo(_settings(stopped), stop, say=say)
+    assert summary.stopped and summary.iterations == 2  # the last checkpoint stands
+    assert [int(r["iteration"]) for r in _rows(stopped)] == [0, 2]
+    settings, state = read_checkpoint(stopped)
+    run_ppo(replace(settings, threads=2), resume=state, say=lambda line: None)
+    assert _rows(stopped) == _rows(whole)
+    assert load_policy(stopped / "policy.json").params == load_policy(whole / "policy.json").params
+
+
+def test_widening_keeps_the_policy_and_the_file_records_its_layers(tmp_path: Path) -> None:
+    start = load_policy(SNOWBOARDER)
+    layers = [(np.asarray(x["weight"]), np.asarray(x["bias"])) for x in start.params["layers"]]
+    wide = widen_layers(layers, 3, np.random.default_rng(0), 1.0)
+    assert wide[0][0].shape == (7, 13) and wide[1][0].shape == (6, 7)
+    x = np.random.default_rng(1).normal(size=(5, 13))
+
+    def out(ls):
+        h = np.tanh(x @ ls[0][0].T + ls[0][1])
+        return np.tanh(h @ ls[1][0].T + ls[1][1])
+
+    np.testing.assert_allclose(out(wide), out(layers), atol=0, rtol=0)
+    with pytest.raises(Exception, match="one hidden layer"):
+        widen_layers([*layers, layers[-1]], 2, np.random.default_rng(0), 1.0)
+    run_ppo(_settings(tmp_path / "wide", widen=3, iterations=2), say=lambda line: None)
+    policy = load_policy(tmp_path / "wide" / "policy.json")
+    assert policy.hyperparameters["hidden"] == [7]
+    character = load_policy_character(policy, "flat", 0)  # a policy's hidden is its own
+    assert policy_params(character, policy, "wide").size == 13 * 7 + 7 + 7 * 6 + 6
+
+
+def _cli(*args: str) -> int:
+    return main(["ppo", *args])
+
+
+def test_bad_input_exits_2_naming_what_to_do(tmp_path: Path, capsys) -> None:
+    assert _cli("--out", str(tmp_path / "a")) == 2
+    assert "name the policy" in capsys.readouterr().err
+    assert _cli(str(tmp_path / "missing.json"), "--out", str(tmp_path / "b")) == 2
+    assert "no such policy file" in capsys.readouterr().err
+    spider = ROOT / "models" / "spider" / "policy.json"
+    assert _cli(str(spider), "--out", str(tmp_path / "c"), "--terrain", "flat") == 2
+    assert "fine-tunes MLP policies" in capsys.readouterr().err
+    assert _cli("--resume", str(tmp_path / "nothing")) == 2
+    assert "no checkpoint.json" in capsys.readouterr().err
+    assert _cli(str(SNOWBOARDER), "--out", str(tmp_path / "d"), "--terrain", "moon") == 2
+    (tmp_path / "e").mkdir()
+    (tmp_path / "e" / "checkpoint.json").write_text("{}")
+    assert _cli(str(SNOWBOARDER), "--out", str(tmp_path / "e")) == 2
+    assert "--resume" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        _cli(str(SNOWBOARDER), "--out", str(tmp_path / "f"), "--gamma", "1.5")
+    assert exc.value.code == 2
+
+
+def test_sigint_keeps_the_last_checkpoint_and_exits_130(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "sim2real", "ppo", str(SNOWBOARDER), "--out", str(out)]
+    flags = [
+        "--terrain",
+        "flat",
+        "--layouts",
+        "2",
+        "--steps",
+        "8",
+        "--iterations",
+        "100000",
+        "--checkpoint-every",
+        "1000",
+        "--validate-trials",
+        "1",
+        "--threads",
+        "1",
+    ]
+    proc = subprocess.Popen(
+        [*cmd, *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.monotonic() + 120
+    while not (out / "checkpoint.json").is_file() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # into the iterations
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "checkpoint of iteration 0 stands" in stdout
+    assert json.loads((out / "checkpoint.json").read_text())["iteration"] == 0
+    assert load_policy(out / "policy.json").provenance["iterations"] == 0
