@@ -30,9 +30,12 @@ __all__ = ["STOP_SIGNALS", "Interruptible", "StopRequest", "install_stop"]
 INTERRUPTIBLE = "interruptible"
 
 
-def install_stop(stop: StopRequest, out: Path) -> Callable[[], None]:
+def install_stop(
+    stop: StopRequest, out: Path, plan: str = "stopping after this iteration and saving"
+) -> Callable[[], None]:
     """Handle STOP_SIGNALS with ``stop``; returns what restores the old handlers.
 
+    ``plan`` is what the first signal's line says the run does next, before ``out``.
     Off the main thread (where Python cannot set handlers) nothing is installed. A
     hangup the process was told to ignore stays ignored: ``nohup sim2real anneal ...``
     goes on when its terminal hangs up. (SIGINT and SIGTERM always count: a shell starts
@@ -47,7 +50,7 @@ def install_stop(stop: StopRequest, out: Path) -> Callable[[], None]:
         if stop.urgent:
             _say(f"{name} again: exiting now; the last checkpoint in {out} is whole")
             os._exit(128 + signum)
-        _say(f"{name}: stopping after this iteration and saving {out} (again: exit at once)")
+        _say(f"{name}: {plan} {out} (again: exit at once)")
         if stop.phase == INTERRUPTIBLE:
             raise KeyboardInterrupt  # Interruptible catches it
 

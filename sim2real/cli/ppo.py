@@ -6,6 +6,7 @@ import argparse
 import shlex
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from sim2real.cli.options import (
     TERRAIN_HELP,
@@ -18,6 +19,9 @@ from sim2real.cli.options import (
     positive_int,
 )
 from sim2real.errors import ConfigError
+
+if TYPE_CHECKING:
+    from sim2real.rl.settings import PpoSettings
 
 
 def _unit_interval(text: str) -> float:
@@ -38,7 +42,8 @@ def register(sub: SubParsers) -> None:
         "up, so a fall costs the ride it ends. Every --checkpoint-every iterations it "
         "writes DIR/policy.json (the network's mean), scores it on validation layouts "
         "used nowhere in training (evaluate's --trials/--seed) into DIR/ppo.csv, and saves "
-        "DIR/checkpoint.npz/.json; `--resume DIR` goes on exactly as a run never stopped. "
+        "DIR/checkpoint.npz; `--resume DIR` goes on exactly as a run never stopped "
+        "(with --iterations M: on to M). "
         "Ctrl-C, SIGTERM or SIGHUP abandon the iteration in flight and keep the last "
         "checkpoint (exit 130/143/129). Needs no extra packages (numpy).",
     )
@@ -102,6 +107,12 @@ def register(sub: SubParsers) -> None:
         "start at 0, so the policy starts unchanged; default 0)",
     )
     ppo.add_argument(
+        "--critic-joints",
+        action="store_true",
+        help="the critic also reads every joint's angle and rate (default: the policy's "
+        "inputs only)",
+    )
+    ppo.add_argument(
         "--checkpoint-every",
         type=positive_int,
         default=25,
@@ -133,18 +144,12 @@ def register(sub: SubParsers) -> None:
 def run_ppo_command(args: argparse.Namespace) -> int:
     """Run ``ppo``; exit status (128 + the signal's number when stopped by one)."""
     from sim2real.anneal.interrupt import StopRequest, install_stop
-    from sim2real.rl.checkpoint import read_checkpoint
     from sim2real.rl.run import run_ppo
     from sim2real.rl.settings import PpoSettings
     from sim2real.sim.terrain import check_terrain
 
     if args.resume is not None:
-        if args.policy is not None:
-            raise ConfigError(
-                f"--resume takes the policy and settings from DIR; drop {args.policy}"
-            )
-        settings, state = read_checkpoint(args.resume)
-        settings = replace(settings, threads=args.threads)  # results do not depend on it
+        settings, state = _resumed(args)
         out = args.resume
     else:
         if args.policy is None or args.out is None:
@@ -152,7 +157,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
                 "name the policy to fine-tune and --out DIR (e.g. `sim2real ppo "
                 "models/snowboarder/policy.json --out runs/ppo`), or --resume DIR"
             )
-        if (args.out / "checkpoint.json").exists():
+        if any((args.out / name).exists() for name in ("checkpoint.npz", "checkpoint.json")):
             raise ConfigError(
                 f"{args.out} holds a run already; --resume {args.out} goes on with it, or "
                 "choose another --out"
@@ -161,7 +166,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
         if not args.policy.is_file():
             raise ConfigError(f"{args.policy}: no such policy file")
         settings = PpoSettings(
-            init=str(args.policy),
+            init=str(args.policy.resolve()),  # a resume may run from another folder
             out=str(args.out),
             terrain=args.terrain,
             layouts=args.layouts,
@@ -174,6 +179,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             lr_actor=args.lr,
             warmup=args.warmup,
             widen=args.widen,
+            critic_joints=args.critic_joints,
             checkpoint_every=args.checkpoint_every,
             validate_trials=args.validate_trials,
             validate_seed=args.validate_seed,
@@ -184,7 +190,9 @@ def run_ppo_command(args: argparse.Namespace) -> int:
         state = None
         out = args.out
     stop = StopRequest()
-    restore = install_stop(stop, out)
+    restore = install_stop(
+        stop, out, "abandoning the iteration in flight; the last checkpoint stands in"
+    )
     try:
         summary = run_ppo(settings, stop, state, each_iteration=not args.quiet)
     finally:
@@ -197,7 +205,54 @@ def run_ppo_command(args: argparse.Namespace) -> int:
         return stop.exit_status or 130
     print(
         f"{out}/policy.json: {summary.iterations} iterations; validation "
-        f"{summary.validation_distance_m:.1f} m, {summary.validation_up} of "
+        f"{summary.validation_distance_m or 0.0:.1f} m, {summary.validation_up} of "
         f"{settings.validate_trials} without a fall"
     )
     return 0
+
+
+#: flags that set up a run: a resume takes them from its checkpoint
+RUN_FLAGS = (
+    "--out",
+    "--terrain",
+    "--layouts",
+    "--steps",
+    "--seed",
+    "--alive",
+    "--gamma",
+    "--std",
+    "--lr",
+    "--warmup",
+    "--widen",
+    "--critic-joints",
+    "--checkpoint-every",
+    "--validate-trials",
+    "--validate-seed",
+    "--episode-seconds",
+)
+
+
+def _resumed(args: argparse.Namespace) -> tuple[PpoSettings, dict[str, Any]]:
+    """The settings and state of ``--resume DIR``, with ``--threads`` and, when given,
+    ``--iterations`` (more than the checkpoint's: the run goes on to it) from the command
+    line; any other run flag is refused."""
+    from sim2real.rl.checkpoint import read_checkpoint
+
+    if args.policy is not None:
+        raise ConfigError(f"--resume takes the policy and settings from DIR; drop {args.policy}")
+    given = [f for f in RUN_FLAGS if any(a == f or a.startswith(f + "=") for a in args.argv)]
+    if given:
+        raise ConfigError(
+            f"--resume takes the run's settings from its checkpoint; drop {', '.join(given)} "
+            "(only --iterations, --threads and --quiet go with --resume)"
+        )
+    settings, state = read_checkpoint(args.resume)
+    done = int(state["iteration"])
+    if any(a == "--iterations" or a.startswith("--iterations=") for a in args.argv):
+        settings = replace(settings, iterations=args.iterations)
+    if settings.iterations <= done:
+        raise ConfigError(
+            f"the run in {args.resume} has done its {done} iterations; give --iterations "
+            f"with more than {done} to go on"
+        )
+    return replace(settings, threads=args.threads), state  # results do not depend on threads

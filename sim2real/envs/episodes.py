@@ -69,6 +69,9 @@ class BatchEpisodes:
         observations: observation names (sim/observations.py); None: the default.
         seconds: episode length [s]; None: the task's ``episode_seconds``.
         variants: randomized copies, chosen per reset; None: the nominal model.
+        running_score: score every episode's trajectory so far at every step (the
+            rewards); False: the step's reward and score are 0 (a caller that makes its
+            own rewards, rl/rollouts.py, skips that O(steps) work).
     """
 
     def __init__(
@@ -79,8 +82,10 @@ class BatchEpisodes:
         observations: tuple[str, ...] | None = None,
         seconds: float | None = None,
         variants: Variants | None = None,
+        running_score: bool = True,
     ) -> None:
         self.character, self.n = character, n
+        self.running_score = running_score
         scene, cfg = character.scene, character.config
         self.scene, self.task = scene, character.task
         self.observations = NamedObservations(character, observations)
@@ -198,7 +203,7 @@ class BatchEpisodes:
         state = SimState(self._qpos, self._qvel, self._xpos, self._sensordata)
         fallen = self.task.fallen(state) & ~diverged
         observation = self.observations.observe(state)
-        score = self._running_score(diverged, fallen)
+        score = self._running_score(diverged, fallen) if self.running_score else np.zeros(self.n)
         reward = score - self.previous
         self.previous = score
         terminated = fallen | diverged

@@ -8,7 +8,7 @@ action, so the deterministic policy (the mean) is exactly the MLP controller's
 The critic is a separate tanh network with a linear output (the value of a state).
 
 Everything here is plain arrays: ``Mlp`` (forward and backward), ``Adam``, ``gae`` and
-``ppo_update``; the run that collects episodes is anneal/ppo_run.py.
+``ppo_update``; the run that collects episodes is rl/ (``sim2real ppo``).
 """
 
 from __future__ import annotations
@@ -176,7 +176,7 @@ def actor_loss_grads(
     n = len(adv)
     loss = -float(np.mean(np.minimum(ratio * adv, np.clip(ratio, 1 - clip, 1 + clip) * adv)))
     active = ((adv > 0) & (ratio < 1 + clip)) | ((adv < 0) & (ratio > 1 - clip))
-    dlogp = -(adv * ratio * active) / n
+    dlogp = -np.where(active, adv * ratio, 0.0) / n  # inf * 0 would be NaN
     var = np.exp(2.0 * log_std)
     diff = batch.u - mean
     grads = actor.backward(inputs, dlogp[:, None] * diff / var)

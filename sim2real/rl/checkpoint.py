@@ -1,11 +1,15 @@
-"""A PPO run's checkpoint: DIR/checkpoint.npz (every array of the learner: networks,
-step sizes' moments) and DIR/checkpoint.json (settings, iteration, episode counts, the
-random generator's state), each written to a temporary file and renamed."""
+"""A PPO run's checkpoint: DIR/checkpoint.npz, one file written to a temporary name and
+renamed, so it is whole or absent. It holds every array of the learner (networks, the
+optimizers' moments) and, as the JSON text ``state``, the settings, the iteration, the
+episode counts, the seconds the run has taken and the random generator's state.
+DIR/checkpoint.json is a readable copy of that state, written after it; a resume reads
+the NPZ only."""
 
 from __future__ import annotations
 
 import io
 import json
+import zipfile
 from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
@@ -23,33 +27,38 @@ ARRAYS, STATE = "checkpoint.npz", "checkpoint.json"
 
 
 def save_checkpoint(
-    out: Path, learner: Learner, rollouts: Rollouts, iteration: int, rng: np.random.Generator
+    out: Path,
+    learner: Learner,
+    rollouts: Rollouts,
+    iteration: int,
+    rng: np.random.Generator,
+    seconds: float,
 ) -> None:
-    """Write the run's state after ``iteration`` iterations (the arrays first: the JSON,
-    written last, says a checkpoint is whole)."""
-    buffer = io.BytesIO()
-    np.savez(buffer, **learner.arrays())
-    atomic_write_bytes(Path(out) / ARRAYS, buffer.getvalue())
+    """Write the run's state after ``iteration`` iterations and ``seconds`` of running."""
     settings = {
         k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(learner.settings).items()
     }
-    data = {
+    state = {
         "version": CHECKPOINT_VERSION,
         "settings": settings,
         "iteration": iteration,
+        "seconds": seconds,
         "episodes": rollouts.episode_count,
         "finished": rollouts.finished,
         "rng": rng.bit_generator.state,
     }
-    atomic_write_text(Path(out) / STATE, json.dumps(data) + "\n")
+    text = json.dumps(state)
+    buffer = io.BytesIO()
+    np.savez(buffer, state=np.array(text), **learner.arrays())
+    atomic_write_bytes(Path(out) / ARRAYS, buffer.getvalue())
+    atomic_write_text(Path(out) / STATE, text + "\n")
 
 
 def load_checkpoint(
-    out: Path, data: dict[str, Any], learner: Learner, rollouts: Rollouts, rng: np.random.Generator
+    data: dict[str, Any], learner: Learner, rollouts: Rollouts, rng: np.random.Generator
 ) -> int:
     """Restore the state ``read_checkpoint`` read; the iteration it was saved after."""
-    with np.load(Path(out) / ARRAYS) as arrays:
-        learner.load_arrays({k: arrays[k] for k in arrays.files})
+    learner.load_arrays(data["arrays"])
     rollouts.episode_count = int(data["episodes"])
     rollouts.finished = [tuple(f) for f in data["finished"]]
     rng.bit_generator.state = data["rng"]
@@ -57,23 +66,31 @@ def load_checkpoint(
 
 
 def read_checkpoint(out: Path) -> tuple[PpoSettings, dict[str, Any]]:
-    """The settings and state of the run in ``out``.
+    """The settings and state (its ``arrays`` among them) of the run in ``out``; the
+    settings' ``out`` is ``out``, wherever the run was started.
 
     Raises:
-        ConfigError: no checkpoint there, or one this version cannot read.
+        ConfigError: no checkpoint there, or one that is damaged or of another version.
     """
-    path = Path(out) / STATE
+    path = Path(out) / ARRAYS
+    if not path.is_file():
+        raise ConfigError(f"--resume {out}: no {ARRAYS} there; start the run anew")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"--resume {out}: no {STATE} there; start the run anew") from exc
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{path}: not valid JSON: {exc}") from exc
-    if data.get("version") != CHECKPOINT_VERSION:
-        raise ConfigError(f"{path}: unknown checkpoint version {data.get('version')!r}")
-    if not (Path(out) / ARRAYS).is_file():
-        raise ConfigError(f"--resume {out}: {STATE} is there but not {ARRAYS}; start anew")
-    known = {f.name for f in fields(PpoSettings)}
-    raw = {k: v for k, v in data["settings"].items() if k in known}
-    raw["critic_hidden"] = tuple(raw.get("critic_hidden", (64, 64)))
-    return PpoSettings(**raw), data
+        with np.load(path) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+        data = json.loads(str(arrays.pop("state")))
+        if data.get("version") != CHECKPOINT_VERSION:
+            raise ConfigError(f"{path}: unknown checkpoint version {data.get('version')!r}")
+        known = {f.name for f in fields(PpoSettings)}
+        raw = {k: v for k, v in data["settings"].items() if k in known}
+        raw["critic_hidden"] = tuple(raw.get("critic_hidden", (64, 64)))
+        raw["out"] = str(out)
+        settings = PpoSettings(**raw)
+        for key in ("iteration", "episodes", "finished", "rng"):
+            data[key]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, zipfile.BadZipFile) as exc:
+        raise ConfigError(
+            f"{path}: not a whole checkpoint ({type(exc).__name__}: {exc}); start the run anew"
+        ) from exc
+    data["arrays"] = arrays
+    return settings, data

@@ -2,8 +2,8 @@
 optimizers, and the policy file they make.
 
 The actor is the MLP policy's network (optionally widened); the critic reads the
-policy's inputs and every actuated joint's angle and rate (``critic_names``), which the
-policy need not read: the critic only trains.
+policy's inputs and, with ``critic_joints``, every actuated joint's angle and rate
+(``critic_names``), which the policy need not read: the critic only trains.
 """
 
 from __future__ import annotations
@@ -56,14 +56,18 @@ def widen_layers(layers: Layers, extra: int, rng: np.random.Generator, limit: fl
     return [(w1, b1), (w2, b2)]
 
 
-def critic_names(character: Character) -> tuple[str, ...]:
-    """What the critic reads besides the policy's inputs: ``qpos:``/``qvel:`` of every
-    actuated joint."""
+def critic_names(character: Character, joints: bool) -> tuple[str, ...]:
+    """What the critic reads besides the policy's inputs: with ``joints``, ``qpos:`` and
+    ``qvel:`` of every actuated joint; else nothing."""
+    if not joints:
+        return ()
     return tuple(n for j in character.scene.joint_names for n in (QPOS + j, QVEL + j))
 
 
-def critic_scale(character: Character) -> np.ndarray:
+def critic_scale(character: Character, joints: bool) -> np.ndarray:
     """The scales of ``critic_names``: each joint's half range [rad], then 5 rad/s."""
+    if not joints:
+        return np.zeros(0)
     half = 0.5 * np.diff(character.scene.joint_range, axis=1)[:, 0]
     return np.ravel(np.column_stack([half, np.full(len(half), 5.0)]))
 
@@ -104,7 +108,8 @@ class Learner:
         self.scale = np.asarray(hyper["observation_scale"], float)
         self.actor = Mlp(layers)
         self.log_std = np.full(layers[-1][1].shape[0], np.log(s.std))
-        n_critic = len(self.observation_names) + len(critic_names(self.character))
+        extra = critic_names(self.character, s.critic_joints)
+        n_critic = len(self.observation_names) + len(extra)
         self.critic = Mlp.random([n_critic, *s.critic_hidden, 1], rng, out_scale=0.1)
         self.opt_actor = Adam([*self.actor.params(), self.log_std], s.lr_actor)
         self.opt_critic = Adam(self.critic.params(), s.lr_critic)

@@ -5,8 +5,9 @@
 start drawn as ``evaluate`` draws its trials (heading, speed, joint noise). Actions are
 sampled around the actor's pre-tanh outputs; the simulation gets their tanh. Reward per
 control step: the path the root travelled [m] plus ``alive`` [m/s] times the control
-period, so a fall costs what the ride would still have earned; an episode that reaches
-its length is truncated, its last state's value bootstrapped.
+period (times ``reward_scale``, which keeps the critic's values near 1), so a fall costs
+what the ride would still have earned; an episode that reaches its length is
+truncated, its last state's value bootstrapped.
 """
 
 from __future__ import annotations
@@ -32,21 +33,29 @@ class Rollouts:
         character = learner.character
         self.character = character
         self.episodes = BatchEpisodes(
-            character, s.layouts, s.threads, learner.observation_names, s.seconds
+            character,
+            s.layouts,
+            s.threads,
+            learner.observation_names,
+            s.seconds,
+            running_score=False,  # the rewards are made here
         )
         if s.layouts > 1 and s.terrain != "flat":
             models = [load_scene(character.config, s.terrain, k).model for k in range(s.layouts)]
             self.episodes.batch.set_models(models)
-        self.critic_observations = NamedObservations(character, critic_names(character))
-        self.critic_scale = critic_scale(character)
+        extra = critic_names(character, s.critic_joints)
+        self.critic_observations = NamedObservations(character, extra) if extra else None
+        self.critic_scale = critic_scale(character, s.critic_joints)
         self.finished: list[tuple[bool, float, float]] = []  # (fell, time up [s], path [m])
         self.episode_count = 0
         self.path = np.zeros(s.layouts)
         self.obs = np.zeros((s.layouts, len(learner.observation_names)))
 
     def critic_features(self, x: np.ndarray) -> np.ndarray:
-        """The critic's inputs: the actor's ``x``, then every joint's angle over its half
-        range and rate over 5 rad/s, from the simulations' state now."""
+        """The critic's inputs: the actor's ``x``, then (``critic_joints``) every joint's
+        angle over its half range and rate over 5 rad/s, from the simulations' state now."""
+        if self.critic_observations is None:
+            return x
         extra = self.critic_observations.observe(self.episodes.state()) / self.critic_scale
         return np.hstack([x, extra])
 
@@ -89,7 +98,7 @@ class Rollouts:
             )
             step = np.where(result.diverged, 0.0, step)
             self.path += step
-            reward = step + s.alive * dt
+            reward = (step + s.alive * dt) * s.reward_scale
             truncated, terminated = result.truncated, result.terminated
             if truncated.any():  # the state after the step, before any reset
                 last = self._value(learner.features(result.observation))

@@ -8,7 +8,10 @@ simulation starts a new episode. So a run resumed from a checkpoint goes on exac
 one never stopped, and the policy of the checkpoint after N iterations is the one the
 same command with ``--iterations N`` ends with. A stop request (Ctrl-C, SIGTERM,
 SIGHUP) abandons the iteration in flight and leaves the last checkpoint: at most
-``checkpoint_every`` iterations are redone.
+``checkpoint_every`` iterations are redone. The progress figures (ppo.csv's ``fell``,
+``time_up_s``, ``path_m``) are of the last 200 episodes that ended, by a fall or at
+their full length; the episodes a checkpoint cuts short are not among them, so they
+lean toward the short rides (the validation columns do not).
 """
 
 from __future__ import annotations
@@ -83,13 +86,14 @@ def run_ppo(
     learner = Learner(settings, rng)
     rollouts = Rollouts(learner, rng)
     csv_path = out / "ppo.csv"
-    iteration = 0
+    iteration, before = 0, 0.0  # iterations done, seconds they took
     if resume is not None:
-        iteration = load_checkpoint(out, resume, learner, rollouts, rng)
+        iteration = load_checkpoint(resume, learner, rollouts, rng)
+        before = float(resume.get("seconds", 0.0))
     lines = csv_lines_upto(csv_path, iteration) if resume is not None else [",".join(CSV_COLUMNS)]
     validation: tuple[float | None, int | None] = (None, None)
     saved = iteration  # the iteration of the last checkpoint
-    started = time.monotonic()
+    started = time.monotonic() - before
     stats: dict[str, float] = {}
     progress: dict[str, float] = {}
 
@@ -120,7 +124,7 @@ def run_ppo(
         csv.DictWriter(buffer, CSV_COLUMNS, restval="", lineterminator="\n").writerow(row)
         lines.append(buffer.getvalue().rstrip("\n"))
         atomic_write_text(csv_path, "\n".join(lines) + "\n")
-        save_checkpoint(out, learner, rollouts, iteration, rng)
+        save_checkpoint(out, learner, rollouts, iteration, rng, time.monotonic() - started)
         saved = iteration
         say(
             f"iteration {iteration}: validation {validation[0]:.1f} m, {up} of "
@@ -144,4 +148,5 @@ def run_ppo(
         if iteration % settings.checkpoint_every == 0 or iteration == settings.iterations:
             checkpoint()
             rollouts.start_all()
-    return PpoSummary(out, saved, validation[0], validation[1], stop.requested)
+    stopped = stop.requested and saved < settings.iterations  # a stop in the last validation
+    return PpoSummary(out, saved, validation[0], validation[1], stopped)  # is no stop

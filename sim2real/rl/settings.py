@@ -30,6 +30,8 @@ class PpoSettings:
         seconds: the training episodes' length [s] (None: the task's); validation rides
             the task's length.
         lr_actor, lr_critic, epochs, minibatch: the update's (optim/ppo.py PpoConfig).
+        critic_joints: the critic also reads every joint's angle and rate.
+        reward_scale: the rewards' factor [1/m] (values near 1 for the critic to fit).
         command: the command line, recorded in the policy's provenance.
         critic_hidden: the critic's hidden layer sizes.
     """
@@ -56,6 +58,8 @@ class PpoSettings:
     lr_critic: float = 1e-3
     epochs: int = 8
     minibatch: int = 1024
+    critic_joints: bool = False
+    reward_scale: float = 0.1
     command: str = ""
     critic_hidden: tuple[int, ...] = field(default=(64, 64))
 

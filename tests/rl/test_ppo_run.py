@@ -1,4 +1,4 @@
-"""``sim2real ppo`` (anneal/ppo_run.py, cli/ppo.py): what a run writes, that a stopped and
+"""``sim2real ppo`` (rl/, cli/ppo.py): what a run writes, that a stopped and
 resumed run ends as one never stopped, widening, and the errors a user meets."""
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ def test_widening_keeps_the_policy_and_the_file_records_its_layers(tmp_path: Pat
     np.testing.assert_allclose(out(wide), out(layers), atol=0, rtol=0)
     with pytest.raises(Exception, match="one hidden layer"):
         widen_layers([*layers, layers[-1]], 2, np.random.default_rng(0), 1.0)
-    run_ppo(_settings(tmp_path / "wide", widen=3, iterations=2), say=lambda line: None)
+    run_ppo(_settings(tmp_path / "wide", widen=3, iterations=2, critic_joints=True), say=print)
     policy = load_policy(tmp_path / "wide" / "policy.json")
     assert policy.hyperparameters["hidden"] == [7]
     character = load_policy_character(policy, "flat", 0)  # a policy's hidden is its own
@@ -123,7 +123,7 @@ def test_bad_input_exits_2_naming_what_to_do(tmp_path: Path, capsys) -> None:
     assert _cli(str(spider), "--out", str(tmp_path / "c"), "--terrain", "flat") == 2
     assert "fine-tunes MLP policies" in capsys.readouterr().err
     assert _cli("--resume", str(tmp_path / "nothing")) == 2
-    assert "no checkpoint.json" in capsys.readouterr().err
+    assert "no checkpoint.npz" in capsys.readouterr().err
     assert _cli(str(SNOWBOARDER), "--out", str(tmp_path / "d"), "--terrain", "moon") == 2
     (tmp_path / "e").mkdir()
     (tmp_path / "e" / "checkpoint.json").write_text("{}")
@@ -134,6 +134,31 @@ def test_bad_input_exits_2_naming_what_to_do(tmp_path: Path, capsys) -> None:
     assert exc.value.code == 2
 
 
+def test_resume_goes_on_in_its_own_folder_and_refuses_what_it_cannot_honour(
+    tmp_path: Path, capsys
+) -> None:
+    first = tmp_path / "first"
+    flags = ["--terrain", "flat", "--layouts", "2", "--steps", "4", "--iterations", "2"]
+    flags += ["--checkpoint-every", "2", "--validate-trials", "1", "--warmup", "1", "--quiet"]
+    flags += ["--threads", "1", "--episode-seconds", "0.03"]
+    assert _cli(str(SNOWBOARDER), "--out", str(first), *flags) == 0
+    moved = tmp_path / "moved"
+    first.rename(moved)  # a run folder copied or moved elsewhere goes on where it is
+    capsys.readouterr()
+    assert _cli("--resume", str(moved), "--quiet") == 2  # done: nothing to go on with
+    assert "--iterations with more than 2" in capsys.readouterr().err
+    assert _cli("--resume", str(moved), "--seed", "3", "--iterations", "4") == 2
+    assert "drop --seed" in capsys.readouterr().err
+    assert _cli("--resume", str(moved), "--iterations", "4", "--quiet") == 0
+    assert [int(r["iteration"]) for r in _rows(moved)] == [0, 2, 4]
+    assert not first.exists()
+    assert load_policy(moved / "policy.json").provenance["iterations"] == 4
+    (moved / "checkpoint.npz").write_bytes(b"not a zip")
+    assert _cli("--resume", str(moved), "--iterations", "6") == 2
+    assert "not a whole checkpoint" in capsys.readouterr().err
+
+
+@pytest.mark.slow
 def test_sigint_keeps_the_last_checkpoint_and_exits_130(tmp_path: Path) -> None:
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "sim2real", "ppo", str(SNOWBOARDER), "--out", str(out)]
@@ -156,12 +181,18 @@ def test_sigint_keeps_the_last_checkpoint_and_exits_130(tmp_path: Path) -> None:
     proc = subprocess.Popen(
         [*cmd, *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    deadline = time.monotonic() + 120
-    while not (out / "checkpoint.json").is_file() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)  # into the iterations
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "checkpoint.json").is_file() and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.communicate()[1]
+            time.sleep(0.05)
+        time.sleep(0.5)  # into the iterations
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     assert proc.returncode == 130, stderr
     assert "checkpoint of iteration 0 stands" in stdout
     assert json.loads((out / "checkpoint.json").read_text())["iteration"] == 0
