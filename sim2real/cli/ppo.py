@@ -41,7 +41,8 @@ def register(sub: SubParsers) -> None:
         "sampled around its mean; reward the path [m] plus --alive [m/s] for every second "
         "up, so a fall costs the ride it ends. Every --checkpoint-every iterations it "
         "writes DIR/policy.json (the network's mean), scores it on validation layouts "
-        "used nowhere in training (evaluate's --trials/--seed) into DIR/ppo.csv, and saves "
+        "used nowhere in training (evaluate's --trials/--seed) into DIR/ppo.csv and "
+        "DIR/ppo.png, and saves "
         "DIR/checkpoint.npz; `--resume DIR` goes on exactly as a run never stopped "
         "(with --iterations M: on to M). "
         "Ctrl-C, SIGTERM or SIGHUP abandon the iteration in flight and keep the last "
@@ -194,7 +195,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
         stop, out, "abandoning the iteration in flight; the last checkpoint stands in"
     )
     try:
-        summary = run_ppo(settings, stop, state, each_iteration=not args.quiet)
+        summary = run_ppo(settings, stop, state, each_iteration=not args.quiet, on_checkpoint=_plot)
     finally:
         restore()
     if summary.stopped:
@@ -209,6 +210,13 @@ def run_ppo_command(args: argparse.Namespace) -> int:
         f"{settings.validate_trials} without a fall"
     )
     return 0
+
+
+def _plot(csv_path: Path) -> None:
+    """DIR/ppo.png from DIR/ppo.csv."""
+    from sim2real.viz.ppo_plot import plot_ppo
+
+    plot_ppo(csv_path, csv_path.with_name("ppo.png"))
 
 
 #: flags that set up a run: a resume takes them from its checkpoint

@@ -75,10 +75,11 @@ def run_ppo(
     resume: dict[str, Any] | None = None,
     say: Callable[[str], None] = print,
     each_iteration: bool = True,
+    on_checkpoint: Callable[[Path], None] | None = None,
 ) -> PpoSummary:
     """Run (or, with ``resume``, the data ``read_checkpoint`` read, go on with) a PPO
     fine-tune; ``say`` gets a line at each checkpoint and, with ``each_iteration``, each
-    iteration."""
+    iteration; ``on_checkpoint(ppo.csv)`` runs after each checkpoint (the CLI's plot)."""
     stop = stop or StopRequest()
     out = Path(settings.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -126,6 +127,8 @@ def run_ppo(
         atomic_write_text(csv_path, "\n".join(lines) + "\n")
         save_checkpoint(out, learner, rollouts, iteration, rng, time.monotonic() - started)
         saved = iteration
+        if on_checkpoint is not None:
+            on_checkpoint(csv_path)
         say(
             f"iteration {iteration}: validation {validation[0]:.1f} m, {up} of "
             f"{settings.validate_trials} without a fall; checkpoint saved in {out}"

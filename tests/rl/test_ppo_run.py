@@ -153,6 +153,7 @@ def test_resume_goes_on_in_its_own_folder_and_refuses_what_it_cannot_honour(
     assert [int(r["iteration"]) for r in _rows(moved)] == [0, 2, 4]
     assert not first.exists()
     assert load_policy(moved / "policy.json").provenance["iterations"] == 4
+    assert (moved / "ppo.png").stat().st_size > 10_000  # the CLI's plot of ppo.csv
     (moved / "checkpoint.npz").write_bytes(b"not a zip")
     assert _cli("--resume", str(moved), "--iterations", "6") == 2
     assert "not a whole checkpoint" in capsys.readouterr().err
