@@ -65,7 +65,7 @@ def register(sub: SubParsers) -> None:
         type=positive_int,
         default=500,
         help="PPO iterations, each --steps control steps of every simulation (default 500: "
-        "about 30 minutes for the snowboarder on 2 cores)",
+        "about 25 minutes for the snowboarder on 2 cores)",
     )
     ppo.add_argument(
         "--steps", type=positive_int, default=128, help="control steps per iteration (128)"

@@ -16,17 +16,23 @@ from sim2real.errors import ConfigError
 from sim2real.tasks.base import DIVERGED_FITNESS
 
 
-def read_anneal_csv(path: Path) -> dict[str, np.ndarray]:
-    """Columns of an anneal.csv as float arrays."""
+def read_csv_columns(path: Path, what: str = "a run directory") -> dict[str, np.ndarray]:
+    """Columns of a run's CSV log as float arrays (an empty cell is NaN); ``what`` the
+    folder should be, for the error when the file is missing."""
     path = Path(path)
     try:
         with open(path, newline="", encoding="utf-8") as handle:
             rows = list(csv.DictReader(handle))
     except FileNotFoundError as exc:
-        raise ConfigError(f"{path}: no anneal.csv here; is this a run directory?") from exc
+        raise ConfigError(f"{path}: no {path.name} here; is this {what}?") from exc
     if not rows:
-        raise ConfigError(f"{path}: anneal.csv has no rows yet")
-    return {key: np.array([float(r[key]) for r in rows]) for key in rows[0]}
+        raise ConfigError(f"{path}: {path.name} has no rows yet")
+    return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+
+
+def read_anneal_csv(path: Path) -> dict[str, np.ndarray]:
+    """Columns of an anneal.csv as float arrays."""
+    return read_csv_columns(path)
 
 
 def plot_anneal(csv_path: Path, png_path: Path, title: str | None = None) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import matplotlib
@@ -10,28 +9,14 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
-import numpy as np
 
-from sim2real.errors import ConfigError
-
-
-def read_ppo_csv(path: Path) -> dict[str, np.ndarray]:
-    """Columns of a ppo.csv as float arrays (an empty cell is NaN)."""
-    path = Path(path)
-    try:
-        with open(path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.DictReader(handle))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{path}: no ppo.csv here; is this a `sim2real ppo` run?") from exc
-    if not rows:
-        raise ConfigError(f"{path}: ppo.csv has no rows yet")
-    return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+from sim2real.viz.plots import read_csv_columns
 
 
 def plot_ppo(csv_path: Path, png_path: Path) -> None:
     """Validation distance [m] and rides without a fall against iteration, with the
     training episodes' path and share up beside them."""
-    data = read_ppo_csv(csv_path)
+    data = read_csv_columns(csv_path, "a `sim2real ppo` run")
     it = data["iteration"]
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), dpi=110, sharex=True)
     top.plot(it, data["validation_distance_m"], "o-", color="tab:blue", label="validation")
