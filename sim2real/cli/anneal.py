@@ -14,6 +14,7 @@ from sim2real.cli.options import (
     SubParsers,
     add_threads,
     default_candidates,
+    flag_given,
     int_at_least,
     non_negative_int,
     positive_float,
@@ -326,7 +327,7 @@ def _anneal(args: argparse.Namespace, stop: StopRequest) -> int:
             raise ConfigError(
                 f"--resume takes the character and settings from DIR; drop {args.character!r}"
             )
-        given = any(a == "--threads" or a.startswith("--threads=") for a in argv)
+        given = flag_given(argv, "--threads")
         summary = resume_anneal(
             args.resume,
             not args.quiet,

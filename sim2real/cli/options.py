@@ -63,6 +63,12 @@ def default_candidates() -> int:
     return max(1, min(os.cpu_count() or 1, 4))
 
 
+def flag_given(argv: list[str], flag: str) -> bool:
+    """Whether the command line ``argv`` sets ``flag`` (``--flag V`` or ``--flag=V``), as
+    opposed to the parser's default standing in for it."""
+    return any(a == flag or a.startswith(flag + "=") for a in argv)
+
+
 def add_json(parser: argparse.ArgumentParser, what: str = "print one JSON object") -> None:
     """``--json``: machine-readable output."""
     parser.add_argument("--json", action="store_true", help=what)

@@ -12,6 +12,7 @@ from sim2real.cli.options import (
     TERRAIN_HELP,
     SubParsers,
     add_threads,
+    flag_given,
     int_at_least,
     non_negative_float,
     non_negative_int,
@@ -248,7 +249,7 @@ def _resumed(args: argparse.Namespace) -> tuple[PpoSettings, dict[str, Any]]:
 
     if args.policy is not None:
         raise ConfigError(f"--resume takes the policy and settings from DIR; drop {args.policy}")
-    given = [f for f in RUN_FLAGS if any(a == f or a.startswith(f + "=") for a in args.argv)]
+    given = [f for f in RUN_FLAGS if flag_given(args.argv, f)]
     if given:
         raise ConfigError(
             f"--resume takes the run's settings from its checkpoint; drop {', '.join(given)} "
@@ -256,7 +257,7 @@ def _resumed(args: argparse.Namespace) -> tuple[PpoSettings, dict[str, Any]]:
         )
     settings, state = read_checkpoint(args.resume)
     done = int(state["iteration"])
-    if any(a == "--iterations" or a.startswith("--iterations=") for a in args.argv):
+    if flag_given(args.argv, "--iterations"):
         settings = replace(settings, iterations=args.iterations)
     if settings.iterations <= done:
         raise ConfigError(

@@ -91,7 +91,7 @@ class Learner:
                 f"{source}: a {policy.controller_type!r} policy; `sim2real ppo` fine-tunes MLP "
                 "policies (the snowboarder's and the cyclist's); anneal the others"
             )
-        base = load_policy_character(policy, s.terrain, 0, source=source)
+        base = load_policy_character(policy, "flat", 0, source=source)  # no bumps to compile
         policy_params(base, policy, source)  # refuses a policy for another model version
         hyper = policy.hyperparameters
         limit = float(hyper["weight_limit"])

@@ -41,8 +41,8 @@ class Rollouts:
             running_score=False,  # the rewards are made here
         )
         if s.layouts > 1 and s.terrain != "flat":
-            models = [load_scene(character.config, s.terrain, k).model for k in range(s.layouts)]
-            self.episodes.batch.set_models(models)
+            others = [load_scene(character.config, s.terrain, k).model for k in range(1, s.layouts)]
+            self.episodes.batch.set_models([character.scene.model, *others])  # layout 0 loaded
         extra = critic_names(character, s.critic_joints)
         self.critic_observations = NamedObservations(character, extra) if extra else None
         self.critic_scale = critic_scale(character, s.critic_joints)

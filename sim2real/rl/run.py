@@ -152,4 +152,4 @@ def run_ppo(
             checkpoint()
             rollouts.start_all()
     stopped = stop.requested and saved < settings.iterations  # a stop in the last validation
-    return PpoSummary(out, saved, validation[0], validation[1], stopped)  # is no stop
+    return PpoSummary(saved, validation[0], validation[1], stopped)  # is no stop

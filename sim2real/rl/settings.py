@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 
 @dataclass(frozen=True)
@@ -69,7 +68,6 @@ class PpoSummary:
     """What a run did: the iteration of its last checkpoint, that checkpoint's validation
     (None on a resumed run stopped before its first), whether a stop request ended it."""
 
-    out: Path
     iterations: int
     validation_distance_m: float | None
     validation_up: int | None
