@@ -1,4 +1,5 @@
-"""``sim2real ppo``: fine-tune an MLP policy by proximal policy optimization."""
+"""``sim2real ppo``: train an MLP policy by proximal policy optimization, from a policy
+file or afresh."""
 
 from __future__ import annotations
 
@@ -36,8 +37,10 @@ def register(sub: SubParsers) -> None:
     """Add ``ppo`` to the CLI's subcommands."""
     ppo = sub.add_parser(
         "ppo",
-        help="fine-tune an MLP policy (snowboarder, cyclist) by PPO on many layouts",
-        description="Proximal policy optimization from a policy.json's network: many "
+        help="train an MLP policy (snowboarder, cyclist) by PPO on many layouts",
+        description="Proximal policy optimization of a policy.json's network, or of a "
+        "fresh one (name the character; --hidden, --observe-joints and --control-dt shape "
+        "it): many "
         "simulations at once, each on its own terrain layout, the network's outputs "
         "sampled around its mean; reward the path [m] plus --alive [m/s] for every second "
         "up, so a fall costs the ride it ends. Every --checkpoint-every iterations it "
@@ -49,7 +52,13 @@ def register(sub: SubParsers) -> None:
         "Ctrl-C, SIGTERM or SIGHUP abandon the iteration in flight and keep the last "
         "checkpoint (exit 130/143/129). Needs no extra packages (numpy).",
     )
-    ppo.add_argument("policy", nargs="?", type=Path, help="the MLP policy.json to start from")
+    ppo.add_argument(
+        "policy",
+        nargs="?",
+        type=Path,
+        help="the MLP policy.json to start from, or a character (snowboarder, cyclist, or a "
+        "model folder) to train a fresh network of its task's kind",
+    )
     ppo.add_argument("--out", type=Path, help="the run's folder (required unless --resume)")
     ppo.add_argument("--resume", type=Path, metavar="DIR", help="go on with the run in DIR")
     ppo.add_argument(
@@ -109,6 +118,26 @@ def register(sub: SubParsers) -> None:
         "start at 0, so the policy starts unchanged; default 0)",
     )
     ppo.add_argument(
+        "--hidden",
+        type=positive_int,
+        nargs="+",
+        metavar="N",
+        help="a fresh network's hidden layer sizes (default: the task's, e.g. 4)",
+    )
+    ppo.add_argument(
+        "--observe-joints",
+        action="store_true",
+        help="a fresh network also reads every actuated joint's angle (scaled by its half "
+        "range) and rate (by 5 rad/s), after the task's inputs",
+    )
+    ppo.add_argument(
+        "--control-dt",
+        type=positive_float,
+        metavar="SECONDS",
+        help="a fresh network's control period [s] (default: the task's; the policy "
+        "records it and runs at it)",
+    )
+    ppo.add_argument(
         "--critic-joints",
         action="store_true",
         help="the critic also reads every joint's angle and rate (default: the policy's "
@@ -156,8 +185,9 @@ def run_ppo_command(args: argparse.Namespace) -> int:
     else:
         if args.policy is None or args.out is None:
             raise ConfigError(
-                "name the policy to fine-tune and --out DIR (e.g. `sim2real ppo "
-                "models/snowboarder/policy.json --out runs/ppo`), or --resume DIR"
+                "name the policy to fine-tune or the character to train afresh, and --out "
+                "DIR (e.g. `sim2real ppo models/snowboarder/policy.json --out runs/ppo`), or "
+                "--resume DIR"
             )
         if any((args.out / name).exists() for name in ("checkpoint.npz", "checkpoint.json")):
             raise ConfigError(
@@ -165,10 +195,9 @@ def run_ppo_command(args: argparse.Namespace) -> int:
                 "choose another --out"
             )
         check_terrain(args.terrain)
-        if not args.policy.is_file():
-            raise ConfigError(f"{args.policy}: no such policy file")
+        init = _init(args)
         settings = PpoSettings(
-            init=str(args.policy.resolve()),  # a resume may run from another folder
+            init=init,
             out=str(args.out),
             terrain=args.terrain,
             layouts=args.layouts,
@@ -187,6 +216,9 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             validate_seed=args.validate_seed,
             threads=args.threads,
             seconds=args.episode_seconds,
+            hidden=None if args.hidden is None else tuple(args.hidden),
+            observe_joints=args.observe_joints,
+            control_dt=args.control_dt,
             command="sim2real " + shlex.join(args.argv),
         )
         state = None
@@ -213,6 +245,36 @@ def run_ppo_command(args: argparse.Namespace) -> int:
     return 0
 
 
+#: flags that shape a fresh network (a policy file brings its own)
+FRESH_FLAGS = ("--hidden", "--observe-joints", "--control-dt")
+
+
+def _init(args: argparse.Namespace) -> str:
+    """What the run starts from: a policy file's absolute path (a resume may run from
+    another folder), or a character, checked, for a fresh network."""
+    from sim2real.characters import character_dir
+
+    policy = args.policy
+    if str(policy).endswith(".json"):
+        if not policy.is_file():
+            raise ConfigError(f"{policy}: no such policy file")
+        given = [f for f in FRESH_FLAGS if flag_given(args.argv, f)]
+        if given:
+            raise ConfigError(
+                f"{', '.join(given)} shape a fresh network; {policy} brings its own (name "
+                "the character instead, e.g. `sim2real ppo snowboarder --hidden 64`, or use "
+                "--widen to add hidden units to this one)"
+            )
+        return str(policy.resolve())
+    if str(policy).endswith(".onnx"):
+        raise ConfigError(
+            f"{policy}: an ONNX file holds no trainable parameters; start from its "
+            "policy.json, or name the character to train a fresh network"
+        )
+    folder = character_dir(policy)  # an unknown name: ConfigError listing the valid ones
+    return str(folder) if policy.is_dir() else str(policy)
+
+
 def _plot(csv_path: Path) -> None:
     """DIR/ppo.png from DIR/ppo.csv."""
     from sim2real.viz.ppo_plot import plot_ppo
@@ -233,6 +295,9 @@ RUN_FLAGS = (
     "--lr",
     "--warmup",
     "--widen",
+    "--hidden",
+    "--observe-joints",
+    "--control-dt",
     "--critic-joints",
     "--checkpoint-every",
     "--validate-trials",

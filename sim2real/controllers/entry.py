@@ -8,7 +8,7 @@ anywhere else.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -47,6 +47,8 @@ class ControllerType:
             annealed runs on a task that keeps it fixed); the character a policy runs on
             takes them from the policy's ``hyperparameters``
             (``sim.character.load_policy_character``).
+        policy_keys: the ``hyperparameters`` key of a settable field where it is named
+            otherwise (MLP: the field ``observations`` is ``observation_names``).
     """
 
     name: str
@@ -55,3 +57,4 @@ class ControllerType:
     from_hyperparameters: Callable[[tuple[str, ...], Mapping[str, Any]], Controller]
     onnx_graph: Callable[[Any, np.ndarray], onnx.GraphProto]
     policy_settable: tuple[str, ...] = ()
+    policy_keys: Mapping[str, str] = field(default_factory=dict)

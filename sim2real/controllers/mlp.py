@@ -283,5 +283,8 @@ CONTROLLER = ControllerType(
     build=build,
     from_hyperparameters=from_hyperparameters,
     onnx_graph=onnx_graph,
-    policy_settable=("hidden",),
+    # a policy may read other inputs through other layers than its task.toml's (``sim2real
+    # ppo`` of a fresh network with --hidden and --observe-joints)
+    policy_settable=("observations", "observation_scale", "hidden"),
+    policy_keys={"observations": "observation_names"},
 )

@@ -80,14 +80,26 @@ def onnx_graph(controller: Controller, params: np.ndarray) -> onnx.GraphProto:
 
 
 def policy_settable(kind: str) -> tuple[str, ...]:
-    """The config fields a policy file of controller type ``kind`` may set for itself
-    (``ControllerType.policy_settable``); () for an unknown type."""
+    """The ``hyperparameters`` keys of the config fields a policy file of controller type
+    ``kind`` may set for itself (``ControllerType.policy_settable``, named as
+    ``policy_keys`` says); () for an unknown type."""
     entry = CONTROLLERS.get(kind)
-    return () if entry is None else entry.policy_settable
+    if entry is None:
+        return ()
+    return tuple(entry.policy_keys.get(name, name) for name in entry.policy_settable)
 
 
 def policy_settings(kind: str, hyperparameters: Mapping[str, Any]) -> dict[str, Any]:
     """The config fields a policy file of controller type ``kind`` sets for itself
-    (``ControllerType.policy_settable``), from its ``hyperparameters``; {} for an unknown
-    type or when it has none of them."""
-    return {key: hyperparameters[key] for key in policy_settable(kind) if key in hyperparameters}
+    (``ControllerType.policy_settable``), from its ``hyperparameters`` (lists as tuples);
+    {} for an unknown type or when it has none of them."""
+    entry = CONTROLLERS.get(kind)
+    if entry is None:
+        return {}
+    out: dict[str, Any] = {}
+    for name in entry.policy_settable:
+        key = entry.policy_keys.get(name, name)
+        if key in hyperparameters:
+            value = hyperparameters[key]
+            out[name] = tuple(value) if isinstance(value, list) else value
+    return out

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from sim2real.characters import character_dir
+from sim2real.controllers.registry import policy_settings
 from sim2real.errors import ConfigError
 from sim2real.optim.ppo import Adam, Batch, Mlp, PpoConfig, ppo_update
 from sim2real.policy.policy_file import load_policy, save_policy
@@ -72,40 +74,103 @@ def critic_scale(character: Character, joints: bool) -> np.ndarray:
     return np.ravel(np.column_stack([half, np.full(len(half), 5.0)]))
 
 
+def is_policy_file(init: str) -> bool:
+    """Whether a run's ``init`` names a policy file (else a character: a fresh network)."""
+    return init.endswith(".json")
+
+
+def _from_policy(source: Path) -> tuple[Path, dict[str, Any], float, Layers]:
+    """The model folder, controller settings (with ``weight_limit``), control period [s]
+    and layers of the MLP policy file ``source``."""
+    policy = load_policy(source)
+    if policy.controller_type != "mlp":
+        raise ConfigError(
+            f"{source}: a {policy.controller_type!r} policy; `sim2real ppo` trains MLP "
+            "policies (the snowboarder's and the cyclist's); anneal the others"
+        )
+    base = load_policy_character(policy, "flat", 0, source=source)  # no bumps to compile
+    policy_params(base, policy, source)  # refuses a policy for another model version
+    overrides = policy_settings(policy.controller_type, policy.hyperparameters)
+    overrides["weight_limit"] = float(policy.hyperparameters["weight_limit"])
+    return (
+        policy_character_dir(policy, source),
+        overrides,
+        policy.control_dt,
+        policy_layers(policy.params),
+    )
+
+
+def fresh_inputs(character: Character, joints: bool) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    """A fresh network's inputs and their scales: the task's, then, with ``joints``, each
+    actuated joint's angle (scaled by its half range [rad]) and rate (5 rad/s) that the
+    task's do not already hold."""
+    controller = character.controller
+    names = list(controller.observation_names)
+    scale = [float(v) for v in controller.observation_scale]
+    if joints:
+        half = 0.5 * np.diff(character.scene.joint_range, axis=1)[:, 0]
+        for joint, half_range in zip(character.scene.joint_names, half, strict=True):
+            for name, value in ((joint, float(half_range)), (f"{joint}_rate", 5.0)):
+                if name not in names:
+                    names.append(name)
+                    scale.append(value)
+    return tuple(names), tuple(scale)
+
+
+def _fresh_network(
+    s: PpoSettings, rng: np.random.Generator
+) -> tuple[Path, dict[str, Any], float | None, Layers]:
+    """A new MLP for the character ``s.init``: the task's network, or with ``s.hidden``
+    and ``s.observe_joints`` other layers and more inputs, its weights drawn by ``rng``
+    as the task's ``init_scale`` says, at ``s.control_dt`` (None: the task's)."""
+    folder = character_dir(s.init)
+    base = load_character(folder, "flat", 0, control_dt=s.control_dt)
+    if base.controller.type_name != "mlp":
+        raise ConfigError(
+            f"{s.init}: its task.toml has a {base.controller.type_name!r} controller; "
+            "`sim2real ppo` trains MLP networks (the snowboarder's and the cyclist's)"
+        )
+    names, scale = fresh_inputs(base, s.observe_joints)
+    overrides: dict[str, Any] = {
+        "observations": names,
+        "observation_scale": scale,
+        "hidden": s.hidden or base.controller.hidden,
+    }
+    net = load_character(folder, "flat", 0, controller_overrides=overrides, control_dt=s.control_dt)
+    controller = net.controller
+    params = controller.initial_params(rng)
+    layers = [(w[0].copy(), b[0].copy()) for w, b in controller.layers(params)]
+    overrides["weight_limit"] = controller.weight_limit
+    return folder, overrides, s.control_dt, layers
+
+
 class Learner:
-    """Actor, critic and optimizers, from ``settings.init``; ``rng`` draws the widened
-    units and the critic's first weights (and later the minibatches).
+    """Actor, critic and optimizers, from ``settings.init`` (a policy file, or a character
+    for a fresh network); ``rng`` draws a fresh network's weights, the widened units and
+    the critic's first weights (and later the minibatches).
 
     Raises:
-        ConfigError: the policy is not an MLP one, or --widen on a deeper network.
+        ConfigError: the policy or the task is not an MLP one, an unknown character, or
+            --widen on a deeper network.
         PolicyMismatchError: a policy for another version of the character's model.
     """
 
     def __init__(self, settings: PpoSettings, rng: np.random.Generator) -> None:
         self.settings = s = settings
         self.rng = rng
-        source = Path(s.init)
-        policy = load_policy(source)
-        if policy.controller_type != "mlp":
-            raise ConfigError(
-                f"{source}: a {policy.controller_type!r} policy; `sim2real ppo` fine-tunes MLP "
-                "policies (the snowboarder's and the cyclist's); anneal the others"
-            )
-        base = load_policy_character(policy, "flat", 0, source=source)  # no bumps to compile
-        policy_params(base, policy, source)  # refuses a policy for another model version
-        hyper = policy.hyperparameters
-        limit = float(hyper["weight_limit"])
-        layers = widen_layers(policy_layers(policy.params), s.widen, rng, limit)
-        hidden = tuple(len(b) for _, b in layers[:-1])
+        if is_policy_file(s.init):
+            folder, overrides, control_dt, layers = _from_policy(Path(s.init))
+        else:
+            folder, overrides, control_dt, layers = _fresh_network(s, rng)
+        limit = float(overrides.pop("weight_limit"))
+        layers = widen_layers(layers, s.widen, rng, limit)
+        overrides["hidden"] = tuple(len(b) for _, b in layers[:-1])
         self.character = load_character(
-            policy_character_dir(policy, source),
-            s.terrain,
-            0,
-            controller_overrides={"hidden": hidden},
-            control_dt=policy.control_dt,
+            folder, s.terrain, 0, controller_overrides=overrides, control_dt=control_dt
         )
-        self.observation_names = tuple(hyper["observation_names"])
-        self.scale = np.asarray(hyper["observation_scale"], float)
+        controller = self.character.controller
+        self.observation_names = tuple(controller.observation_names)
+        self.scale = np.asarray(controller.observation_scale, float)
         self.actor = Mlp(layers)
         self.log_std = np.full(layers[-1][1].shape[0], np.log(s.std))
         extra = critic_names(self.character, s.critic_joints)

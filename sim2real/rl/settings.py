@@ -10,7 +10,8 @@ class PpoSettings:
     """What a run needs; saved in its checkpoint (``--resume`` reads them back).
 
     Attributes:
-        init: the policy.json fine-tuned (an MLP policy).
+        init: the policy.json fine-tuned (an MLP policy), or a character (a bundled name
+            or a model folder) whose task's network starts afresh.
         out: the run's folder.
         terrain: the ground; the simulations ride layouts 0 to ``layouts`` - 1 of it.
         layouts: simulations stepped together, one layout each.
@@ -33,6 +34,9 @@ class PpoSettings:
         reward_scale: the rewards' factor [1/m] (values near 1 for the critic to fit).
         command: the command line, recorded in the policy's provenance.
         critic_hidden: the critic's hidden layer sizes.
+        hidden: a fresh network's hidden layer sizes (None: the task's).
+        observe_joints: a fresh network also reads each actuated joint's angle and rate.
+        control_dt: a fresh network's control period [s] (None: the task's).
     """
 
     init: str
@@ -61,6 +65,9 @@ class PpoSettings:
     reward_scale: float = 0.1
     command: str = ""
     critic_hidden: tuple[int, ...] = field(default=(64, 64))
+    hidden: tuple[int, ...] | None = None
+    observe_joints: bool = False
+    control_dt: float | None = None
 
 
 @dataclass

@@ -18,6 +18,8 @@ from sim2real.controllers.registry import (
     controller_config,
     make_controller,
     onnx_graph,
+    policy_settable,
+    policy_settings,
     rebuild_controller,
 )
 from sim2real.errors import ConfigError, PolicyMismatchError
@@ -111,3 +113,20 @@ def test_every_parameter_group_has_an_anneal_step(kind: str) -> None:
     table = TomlTable(Path("task.toml"), "controller", SECTIONS[kind])
     controller = make_controller(controller_config(table), JOINTS, RANGE)
     assert set(controller.space.groups) <= set(STEP_GROUPS)
+
+
+def test_a_policy_sets_its_own_inputs_and_layers_under_their_policy_file_keys() -> None:
+    hyper = {
+        "observation_names": ["edge", "L_knee"],
+        "observation_scale": [0.1, 0.5],
+        "hidden": [8],
+        "weight_limit": 1.0,
+    }
+    assert policy_settable("mlp") == ("observation_names", "observation_scale", "hidden")
+    assert policy_settings("mlp", hyper) == {  # config fields, lists as tuples
+        "observations": ("edge", "L_knee"),
+        "observation_scale": (0.1, 0.5),
+        "hidden": (8,),
+    }
+    assert policy_settings("mlp", {"weight_limit": 1.0}) == {}
+    assert policy_settings("nonesuch", hyper) == {}

@@ -110,6 +110,38 @@ def test_widening_keeps_the_policy_and_the_file_records_its_layers(tmp_path: Pat
     assert policy_params(character, policy, "wide").size == 13 * 7 + 7 + 7 * 6 + 6
 
 
+def test_a_fresh_network_reads_the_joints_and_its_policy_runs_on_the_bundled_task(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "fresh"
+    settings = _settings(
+        out, hidden=(5,), observe_joints=True, control_dt=0.01, iterations=2, seed=4
+    )
+    run_ppo(replace(settings, init="snowboarder"), say=lambda line: None)
+    policy = load_policy(out / "policy.json")
+    names = policy.hyperparameters["observation_names"]
+    task = load_policy(SNOWBOARDER).hyperparameters["observation_names"]
+    assert names[: len(task)] == task  # the task's inputs first, then the joints not in them
+    assert names[len(task) :] == [
+        "hip_bend", "hip_twist", "hip_twist_rate", "L_knee", "L_knee_rate",
+        "R_knee", "R_knee_rate", "L_ankle", "R_ankle",
+    ]  # fmt: skip
+    scale = policy.hyperparameters["observation_scale"]
+    assert scale[len(task) : len(task) + 3] == [0.6, 0.6, 5.0]  # half ranges [rad], 5 rad/s
+    assert policy.hyperparameters["hidden"] == [5] and policy.control_dt == 0.01
+    assert policy.provenance["init"] == "snowboarder"
+    # its inputs and layers are the policy's own: it runs on the bundled task.toml
+    character = load_policy_character(policy, "flat", 0)
+    assert character.controller.observation_names == tuple(names)
+    assert policy_params(character, policy, "fresh").size == 22 * 5 + 5 + 5 * 6 + 6
+    assert evaluate_policy(out / "policy.json", "flat", 1, 20000).time[0] > 0
+    again = tmp_path / "again"
+    run_ppo(replace(settings, init="snowboarder", out=str(again)), say=lambda line: None)
+    assert load_policy(again / "policy.json").params == policy.params  # the seed draws it
+    resumed, _ = read_checkpoint(out)
+    assert resumed.hidden == (5,) and resumed.observe_joints and resumed.control_dt == 0.01
+
+
 def _cli(*args: str) -> int:
     return main(["ppo", *args])
 
@@ -121,7 +153,13 @@ def test_bad_input_exits_2_naming_what_to_do(tmp_path: Path, capsys) -> None:
     assert "no such policy file" in capsys.readouterr().err
     spider = ROOT / "models" / "spider" / "policy.json"
     assert _cli(str(spider), "--out", str(tmp_path / "c"), "--terrain", "flat") == 2
-    assert "fine-tunes MLP policies" in capsys.readouterr().err
+    assert "trains MLP policies" in capsys.readouterr().err
+    assert _cli("spider", "--out", str(tmp_path / "c2"), "--terrain", "flat") == 2
+    assert "trains MLP networks" in capsys.readouterr().err  # the spider's task is an FDC
+    assert _cli("dragon", "--out", str(tmp_path / "c3")) == 2
+    assert "unknown character 'dragon'" in capsys.readouterr().err
+    assert _cli(str(SNOWBOARDER), "--out", str(tmp_path / "c4"), "--hidden", "8") == 2
+    assert "--hidden shape a fresh network" in capsys.readouterr().err
     assert _cli("--resume", str(tmp_path / "nothing")) == 2
     assert "no checkpoint.npz" in capsys.readouterr().err
     assert _cli(str(SNOWBOARDER), "--out", str(tmp_path / "d"), "--terrain", "moon") == 2
