@@ -102,8 +102,35 @@ def test_adaptive_policy_records_its_optimizer_and_walks_farther(spider) -> None
 
 
 BOARD = character_dir("snowboarder") / "policy.json"
+BOARD_CMA = character_dir("snowboarder") / "policy_cma.json"
 BOARD_50HZ = character_dir("snowboarder") / "policy_50hz.json"
 BOARD_START = character_dir("snowboarder") / "policy_start.json"
+
+
+def test_the_snowboarders_policy_is_the_ppo_run_it_records() -> None:
+    """policy.json: a fresh 64-unit network that reads the joints, trained by
+    `sim2real ppo snowboarder`; its file says which checkpoint of that run it is."""
+    policy = load_policy(BOARD)
+    provenance = policy.provenance
+    argv = shlex.split(provenance["command"])
+    assert argv[:3] == ["sim2real", "ppo", "snowboarder"] and "--observe-joints" in argv
+    assert provenance["trainer"] == "ppo" and provenance["init"] == "snowboarder"
+    settings = provenance["settings"]
+    assert (
+        settings["hidden"]
+        == [int(argv[argv.index("--hidden") + 1])]
+        == policy.hyperparameters["hidden"]
+    )
+    assert (
+        float(argv[argv.index("--control-dt") + 1]) == policy.control_dt == settings["control_dt"]
+    )
+    assert settings["seed"] == int(argv[argv.index("--seed") + 1])
+    assert provenance["iterations"] % settings["checkpoint_every"] == 0
+    assert provenance["iterations"] <= settings["iterations"]
+    task = load_policy(BOARD_CMA).hyperparameters["observation_names"]
+    names = policy.hyperparameters["observation_names"]
+    assert names[: len(task)] == task and "L_knee" in names and "R_ankle" in names
+    assert policy.model_sha256 == file_sha256(character_dir("snowboarder") / "snowboarder.xml")
 
 
 def _refinement(policy: Path, init: Path, copies: int) -> list[str]:
@@ -121,12 +148,13 @@ def _refinement(policy: Path, init: Path, copies: int) -> list[str]:
     return argv
 
 
-def test_snowboarder_policies_record_the_refinements_that_made_them() -> None:
-    """policy.json: policy_50hz.json refined at 100 Hz (--control-dt 0.01) on 16 bump
-    layouts; policy_50hz.json: policy_start.json refined on 16 layouts at the task's 50 Hz;
-    policy_start.json: the 8-layout run from scratch. Each records the period it runs at."""
-    argv = _refinement(BOARD, BOARD_50HZ, 16)
-    assert float(argv[argv.index("--control-dt") + 1]) == load_policy(BOARD).control_dt == 0.01
+def test_the_snowboarders_cma_policies_record_the_refinements_that_made_them() -> None:
+    """policy_cma.json (shipped as policy.json before): policy_50hz.json refined at 100 Hz
+    (--control-dt 0.01) on 16 bump layouts; policy_50hz.json: policy_start.json refined on
+    16 layouts at the task's 50 Hz; policy_start.json: the 8-layout run from scratch. Each
+    records the period it runs at."""
+    argv = _refinement(BOARD_CMA, BOARD_50HZ, 16)
+    assert float(argv[argv.index("--control-dt") + 1]) == load_policy(BOARD_CMA).control_dt == 0.01
     assert "--control-dt" not in _refinement(BOARD_50HZ, BOARD_START, 16)
     assert load_policy(BOARD_50HZ).control_dt == load_policy(BOARD_START).control_dt == 0.02
     start = load_policy(BOARD_START).provenance

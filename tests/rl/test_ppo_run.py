@@ -26,7 +26,7 @@ from sim2real.sim.character import load_policy_character, policy_params
 from sim2real.sim.evaluate import evaluate_policy
 
 ROOT = Path(__file__).resolve().parents[2]
-SNOWBOARDER = ROOT / "models" / "snowboarder" / "policy.json"
+SNOWBOARDER = ROOT / "models" / "snowboarder" / "policy_cma.json"  # 13 inputs -> 4 -> 6
 SMALL = dict(
     terrain="flat",
     layouts=3,
