@@ -69,6 +69,11 @@ def flag_given(argv: list[str], flag: str) -> bool:
     return any(a == flag or a.startswith(flag + "=") for a in argv)
 
 
+def flags_given(argv: list[str], flags: tuple[str, ...]) -> list[str]:
+    """Those of ``flags`` the command line ``argv`` sets (``flag_given``), in order."""
+    return [flag for flag in flags if flag_given(argv, flag)]
+
+
 def add_json(parser: argparse.ArgumentParser, what: str = "print one JSON object") -> None:
     """``--json``: machine-readable output."""
     parser.add_argument("--json", action="store_true", help=what)

@@ -14,6 +14,7 @@ from sim2real.cli.options import (
     SubParsers,
     add_threads,
     flag_given,
+    flags_given,
     int_at_least,
     non_negative_float,
     non_negative_int,
@@ -253,12 +254,13 @@ def _init(args: argparse.Namespace) -> str:
     """What the run starts from: a policy file's absolute path (a resume may run from
     another folder), or a character, checked, for a fresh network."""
     from sim2real.characters import character_dir
+    from sim2real.rl.learner import is_policy_file
 
     policy = args.policy
-    if str(policy).endswith(".json"):
+    if is_policy_file(str(policy)):
         if not policy.is_file():
             raise ConfigError(f"{policy}: no such policy file")
-        given = [f for f in FRESH_FLAGS if flag_given(args.argv, f)]
+        given = flags_given(args.argv, FRESH_FLAGS)
         if given:
             raise ConfigError(
                 f"{', '.join(given)} shape a fresh network; {policy} brings its own (name "
@@ -314,7 +316,7 @@ def _resumed(args: argparse.Namespace) -> tuple[PpoSettings, dict[str, Any]]:
 
     if args.policy is not None:
         raise ConfigError(f"--resume takes the policy and settings from DIR; drop {args.policy}")
-    given = [f for f in RUN_FLAGS if flag_given(args.argv, f)]
+    given = flags_given(args.argv, RUN_FLAGS)
     if given:
         raise ConfigError(
             f"--resume takes the run's settings from its checkpoint; drop {', '.join(given)} "

@@ -9,7 +9,7 @@ policy's inputs and, with ``critic_joints``, every actuated joint's angle and ra
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -66,12 +66,21 @@ def critic_names(character: Character, joints: bool) -> tuple[str, ...]:
     return tuple(n for j in character.scene.joint_names for n in (QPOS + j, QVEL + j))
 
 
+#: the scale of a joint's rate among a network's or the critic's inputs [rad/s]
+RATE_SCALE = 5.0
+
+
+def joint_half_ranges(character: Character) -> np.ndarray:
+    """Each actuated joint's half range [rad]: the scale of its angle among the inputs."""
+    return 0.5 * np.diff(character.scene.joint_range, axis=1)[:, 0]
+
+
 def critic_scale(character: Character, joints: bool) -> np.ndarray:
     """The scales of ``critic_names``: each joint's half range [rad], then 5 rad/s."""
     if not joints:
         return np.zeros(0)
-    half = 0.5 * np.diff(character.scene.joint_range, axis=1)[:, 0]
-    return np.ravel(np.column_stack([half, np.full(len(half), 5.0)]))
+    half = joint_half_ranges(character)
+    return np.ravel(np.column_stack([half, np.full(len(half), RATE_SCALE)]))
 
 
 def is_policy_file(init: str) -> bool:
@@ -79,9 +88,20 @@ def is_policy_file(init: str) -> bool:
     return init.endswith(".json")
 
 
-def _from_policy(source: Path) -> tuple[Path, dict[str, Any], float, Layers]:
-    """The model folder, controller settings (with ``weight_limit``), control period [s]
-    and layers of the MLP policy file ``source``."""
+class Start(NamedTuple):
+    """What a run's network starts from: the character's model folder, the controller
+    settings its task.toml is overridden with, the control period [s] (None: the
+    task's), the layers and the bound on every weight."""
+
+    folder: Path
+    overrides: dict[str, Any]
+    control_dt: float | None
+    layers: Layers
+    weight_limit: float
+
+
+def _from_policy(source: Path) -> Start:
+    """The start of the MLP policy file ``source``: its own settings and weights."""
     policy = load_policy(source)
     if policy.controller_type != "mlp":
         raise ConfigError(
@@ -90,13 +110,12 @@ def _from_policy(source: Path) -> tuple[Path, dict[str, Any], float, Layers]:
         )
     base = load_policy_character(policy, "flat", 0, source=source)  # no bumps to compile
     policy_params(base, policy, source)  # refuses a policy for another model version
-    overrides = policy_settings(policy.controller_type, policy.hyperparameters)
-    overrides["weight_limit"] = float(policy.hyperparameters["weight_limit"])
-    return (
+    return Start(
         policy_character_dir(policy, source),
-        overrides,
+        policy_settings(policy.controller_type, policy.hyperparameters),
         policy.control_dt,
         policy_layers(policy.params),
+        float(policy.hyperparameters["weight_limit"]),
     )
 
 
@@ -108,18 +127,16 @@ def fresh_inputs(character: Character, joints: bool) -> tuple[tuple[str, ...], t
     names = list(controller.observation_names)
     scale = [float(v) for v in controller.observation_scale]
     if joints:
-        half = 0.5 * np.diff(character.scene.joint_range, axis=1)[:, 0]
+        half = joint_half_ranges(character)
         for joint, half_range in zip(character.scene.joint_names, half, strict=True):
-            for name, value in ((joint, float(half_range)), (f"{joint}_rate", 5.0)):
+            for name, value in ((joint, float(half_range)), (f"{joint}_rate", RATE_SCALE)):
                 if name not in names:
                     names.append(name)
                     scale.append(value)
     return tuple(names), tuple(scale)
 
 
-def _fresh_network(
-    s: PpoSettings, rng: np.random.Generator
-) -> tuple[Path, dict[str, Any], float | None, Layers]:
+def _fresh_network(s: PpoSettings, rng: np.random.Generator) -> Start:
     """A new MLP for the character ``s.init``: the task's network, or with ``s.hidden``
     and ``s.observe_joints`` other layers and more inputs, its weights drawn by ``rng``
     as the task's ``init_scale`` says, at ``s.control_dt`` (None: the task's)."""
@@ -140,8 +157,7 @@ def _fresh_network(
     controller = net.controller
     params = controller.initial_params(rng)
     layers = [(w[0].copy(), b[0].copy()) for w, b in controller.layers(params)]
-    overrides["weight_limit"] = controller.weight_limit
-    return folder, overrides, s.control_dt, layers
+    return Start(folder, overrides, s.control_dt, layers, controller.weight_limit)
 
 
 class Learner:
@@ -158,15 +174,12 @@ class Learner:
     def __init__(self, settings: PpoSettings, rng: np.random.Generator) -> None:
         self.settings = s = settings
         self.rng = rng
-        if is_policy_file(s.init):
-            folder, overrides, control_dt, layers = _from_policy(Path(s.init))
-        else:
-            folder, overrides, control_dt, layers = _fresh_network(s, rng)
-        limit = float(overrides.pop("weight_limit"))
-        layers = widen_layers(layers, s.widen, rng, limit)
-        overrides["hidden"] = tuple(len(b) for _, b in layers[:-1])
+        start = _from_policy(Path(s.init)) if is_policy_file(s.init) else _fresh_network(s, rng)
+        limit = start.weight_limit
+        layers = widen_layers(start.layers, s.widen, rng, limit)
+        overrides = {**start.overrides, "hidden": tuple(len(b) for _, b in layers[:-1])}
         self.character = load_character(
-            folder, s.terrain, 0, controller_overrides=overrides, control_dt=control_dt
+            start.folder, s.terrain, 0, controller_overrides=overrides, control_dt=start.control_dt
         )
         controller = self.character.controller
         self.observation_names = tuple(controller.observation_names)
