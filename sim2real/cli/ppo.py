@@ -151,6 +151,15 @@ def register(sub: SubParsers) -> None:
         help="iterations between checkpoints and validations (25)",
     )
     ppo.add_argument(
+        "--average-from",
+        type=non_negative_int,
+        metavar="ITERATION",
+        help="from the checkpoint at this iteration on, also keep the mean of the "
+        "checkpoints' networks (weight averaging: at a plateau it wanders less than any "
+        "one of them), written as DIR/policy_mean.json and validated beside policy.json "
+        "(ppo.csv's mean_* columns); the run itself is unchanged (default: no mean)",
+    )
+    ppo.add_argument(
         "--validate-trials",
         type=int_at_least(1),
         default=40,
@@ -220,6 +229,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             hidden=None if args.hidden is None else tuple(args.hidden),
             observe_joints=args.observe_joints,
             control_dt=args.control_dt,
+            average_from=args.average_from,
             command="sim2real " + shlex.join(args.argv),
         )
         state = None
@@ -243,6 +253,8 @@ def run_ppo_command(args: argparse.Namespace) -> int:
         f"{summary.validation_distance_m or 0.0:.1f} m, {summary.validation_up} of "
         f"{settings.validate_trials} without a fall"
     )
+    if (Path(out) / "policy_mean.json").is_file() and settings.average_from is not None:
+        print(f"{out}/policy_mean.json: the mean of the checkpoints' networks (ppo.csv's mean_*)")
     return 0
 
 
@@ -302,6 +314,7 @@ RUN_FLAGS = (
     "--control-dt",
     "--critic-joints",
     "--checkpoint-every",
+    "--average-from",
     "--validate-trials",
     "--validate-seed",
     "--episode-seconds",

@@ -18,6 +18,7 @@ from sim2real.controllers.registry import policy_settings
 from sim2real.errors import ConfigError
 from sim2real.optim.ppo import Adam, Batch, Mlp, PpoConfig, ppo_update
 from sim2real.policy.policy_file import load_policy, save_policy
+from sim2real.rl.average import WeightMean
 from sim2real.rl.settings import PpoSettings
 from sim2real.sim.character import (
     Character,
@@ -191,6 +192,7 @@ class Learner:
         self.critic = Mlp.random([n_critic, *s.critic_hidden, 1], rng, out_scale=0.1)
         self.opt_actor = Adam([*self.actor.params(), self.log_std], s.lr_actor)
         self.opt_critic = Adam(self.critic.params(), s.lr_critic)
+        self.mean = WeightMean()  # the checkpoints' networks from ``average_from`` on
         self.cfg = PpoConfig(
             epochs=s.epochs,
             minibatch=s.minibatch,
@@ -203,22 +205,29 @@ class Learner:
         """The network's inputs: observations over their scales (as the MLP divides them)."""
         return obs / self.scale
 
-    def params(self) -> np.ndarray:
-        """The MLP controller's parameter vector of the actor's mean."""
-        layers = [{"weight": w.tolist(), "bias": b.tolist()} for w, b in self.actor.layers]
-        return self.character.controller.params_from_json({"layers": layers})
+    def params(self, layers: Layers | None = None) -> np.ndarray:
+        """The MLP controller's parameter vector of ``layers`` (None: the actor's mean)."""
+        layers = self.actor.layers if layers is None else layers
+        as_json = [{"weight": w.tolist(), "bias": b.tolist()} for w, b in layers]
+        return self.character.controller.params_from_json({"layers": as_json})
 
-    def write_policy(self, path: Path, iteration: int) -> Path:
-        """The actor's mean as a policy file at ``path``, its provenance the command."""
+    def write_policy(self, path: Path, iteration: int, averaged: bool = False) -> Path:
+        """The actor's mean (``averaged``: the mean of the checkpoints' networks, its
+        provenance naming their iterations) as a policy file at ``path``, its provenance
+        the command."""
         s = self.settings
-        provenance = {
+        provenance: dict[str, Any] = {
             "command": s.command,
             "trainer": "ppo",
             "init": s.init,
             "iterations": iteration,
             "settings": {k: v for k, v in vars(s).items() if k not in ("command", "out")},
         }
-        save_policy(make_policy(self.character, self.params(), provenance), path)
+        layers = None
+        if averaged:
+            layers = self.mean.mean()
+            provenance["mean_of_iterations"] = list(self.mean.iterations)
+        save_policy(make_policy(self.character, self.params(layers), provenance), path)
         return path
 
     def update(self, batch: Batch, iteration: int) -> dict[str, float]:
@@ -245,7 +254,7 @@ class Learner:
         for name, opt in (("opt_actor", self.opt_actor), ("opt_critic", self.opt_critic)):
             for key, a in opt.state().items():
                 out[f"{name}_{key}"] = a
-        return out
+        return {**out, **self.mean.arrays()}
 
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         """Restore what ``arrays`` returned."""
@@ -256,3 +265,4 @@ class Learner:
         for name, opt in (("opt_actor", self.opt_actor), ("opt_critic", self.opt_critic)):
             prefix = f"{name}_"
             opt.load({k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)})
+        self.mean.load_arrays(arrays)

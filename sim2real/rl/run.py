@@ -11,7 +11,10 @@ SIGHUP) abandons the iteration in flight and leaves the last checkpoint: at most
 ``checkpoint_every`` iterations are redone. The progress figures (ppo.csv's ``fell``,
 ``time_up_s``, ``path_m``) are of the last 200 episodes that ended, by a fall or at
 their full length; the episodes a checkpoint cuts short are not among them, so they
-lean toward the short rides (the validation columns do not).
+lean toward the short rides (the validation columns do not). With ``average_from``, each
+checkpoint from that iteration on also adds the network to a running mean (rl/average.py),
+writes it as DIR/policy_mean.json and validates it on the same layouts (ppo.csv's
+``mean_*`` columns); the run itself goes on as it would without.
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ from sim2real.rl.rollouts import RECENT, Rollouts
 from sim2real.rl.settings import PpoSettings, PpoSummary
 from sim2real.sim.evaluate import evaluate_policy
 
+MEAN_POLICY = "policy_mean.json"  # the running mean of the checkpoints' networks
+
 CSV_COLUMNS = (
     "iteration",
     "episodes",
@@ -47,6 +52,9 @@ CSV_COLUMNS = (
     "validation_up",
     "validation_trials",
     "seconds",
+    "mean_of",
+    "mean_validation_distance_m",
+    "mean_validation_up",
 )
 
 
@@ -93,14 +101,13 @@ def run_ppo(
         before = float(resume.get("seconds", 0.0))
     lines = csv_lines_upto(csv_path, iteration) if resume is not None else [",".join(CSV_COLUMNS)]
     validation: tuple[float | None, int | None] = (None, None)
+    mean_validation: tuple[float, int] = (0.0, 0)
     saved = iteration  # the iteration of the last checkpoint
     started = time.monotonic() - before
     stats: dict[str, float] = {}
     progress: dict[str, float] = {}
 
-    def checkpoint() -> None:
-        nonlocal validation, saved
-        path = learner.write_policy(out / "policy.json", iteration)
+    def validate(path: Path) -> tuple[float, int]:
         e = evaluate_policy(
             path,
             settings.terrain,
@@ -108,8 +115,17 @@ def run_ppo(
             settings.validate_seed,
             threads=settings.threads,
         )
-        up = int(np.sum(~(e.fell | e.diverged)))
-        validation = (float(np.mean(e.distance)), up)
+        return float(np.mean(e.distance)), int(np.sum(~(e.fell | e.diverged)))
+
+    def checkpoint() -> None:
+        nonlocal validation, saved, mean_validation
+        validation = validate(learner.write_policy(out / "policy.json", iteration))
+        up = validation[1]
+        averaging = settings.average_from is not None and iteration >= settings.average_from
+        if averaging:
+            learner.mean.add(learner.actor.layers, iteration)
+            mean_path = learner.write_policy(out / MEAN_POLICY, iteration, averaged=True)
+            mean_validation = validate(mean_path)
         row = {
             "iteration": iteration,
             "episodes": rollouts.episode_count,
@@ -121,6 +137,10 @@ def run_ppo(
             "validation_trials": settings.validate_trials,
             "seconds": round(time.monotonic() - started, 1),
         }
+        if averaging:
+            row["mean_of"] = learner.mean.count
+            row["mean_validation_distance_m"] = round(mean_validation[0], 3)
+            row["mean_validation_up"] = mean_validation[1]
         buffer = io.StringIO()
         csv.DictWriter(buffer, CSV_COLUMNS, restval="", lineterminator="\n").writerow(row)
         lines.append(buffer.getvalue().rstrip("\n"))
@@ -129,9 +149,15 @@ def run_ppo(
         saved = iteration
         if on_checkpoint is not None:
             on_checkpoint(csv_path)
+        of_mean = (
+            f"; the mean of {learner.mean.count} checkpoints {mean_validation[0]:.1f} m, "
+            f"{mean_validation[1]} without a fall"
+            if averaging
+            else ""
+        )
         say(
             f"iteration {iteration}: validation {validation[0]:.1f} m, {up} of "
-            f"{settings.validate_trials} without a fall; checkpoint saved in {out}"
+            f"{settings.validate_trials} without a fall{of_mean}; checkpoint saved in {out}"
         )
 
     if resume is None:

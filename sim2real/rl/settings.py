@@ -37,6 +37,9 @@ class PpoSettings:
         hidden: a fresh network's hidden layer sizes (None: the task's).
         observe_joints: a fresh network also reads each actuated joint's angle and rate.
         control_dt: a fresh network's control period [s] (None: the task's).
+        average_from: from the checkpoint at this iteration on, each checkpoint's network
+            is added to a running mean (rl/average.py), written as DIR/policy_mean.json
+            and validated beside DIR/policy.json (None: no mean).
     """
 
     init: str
@@ -68,6 +71,7 @@ class PpoSettings:
     hidden: tuple[int, ...] | None = None
     observe_joints: bool = False
     control_dt: float | None = None
+    average_from: int | None = None
 
 
 @dataclass

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
+import numpy as np
 
 from sim2real.viz.plots import read_csv_columns
 
@@ -20,12 +21,32 @@ def plot_ppo(csv_path: Path, png_path: Path) -> None:
     it = data["iteration"]
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), dpi=110, sharex=True)
     top.plot(it, data["validation_distance_m"], "o-", color="tab:blue", label="validation")
+    averaged = "mean_validation_up" in data and not np.all(np.isnan(data["mean_validation_up"]))
+    if averaged:
+        top.plot(
+            it,
+            data["mean_validation_distance_m"],
+            "s-",
+            color="tab:purple",
+            ms=3,
+            label="validation, mean of checkpoints (policy_mean.json)",
+        )
     top.plot(it, data["path_m"], ".--", color="0.5", label="training (sampled actions)")
     top.set_ylabel("mean distance [m]")
     top.legend(loc="best", fontsize=8)
     top.grid(alpha=0.3)
     up = data["validation_up"] / data["validation_trials"]
     bottom.plot(it, 100 * up, "o-", color="tab:green", label="validation")
+    if averaged:
+        mean_up = data["mean_validation_up"] / data["validation_trials"]
+        bottom.plot(
+            it,
+            100 * mean_up,
+            "s-",
+            color="tab:purple",
+            ms=3,
+            label="validation, mean of checkpoints",
+        )
     bottom.plot(it, 100 * (1 - data["fell"]), ".--", color="0.5", label="training")
     bottom.set_ylabel("rides without a fall [%]")
     bottom.set_xlabel("iteration")

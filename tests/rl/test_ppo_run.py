@@ -89,6 +89,45 @@ def test_a_stopped_run_resumed_ends_as_one_never_stopped(tmp_path: Path) -> None
     assert load_policy(stopped / "policy.json").params == load_policy(whole / "policy.json").params
 
 
+def _layers(path: Path) -> list[np.ndarray]:
+    params = load_policy(path).params["layers"]
+    return [np.asarray(layer[key], float) for layer in params for key in ("weight", "bias")]
+
+
+def test_the_mean_of_checkpoints_is_their_networks_mean_and_leaves_the_run_as_it_was(
+    tmp_path: Path,
+) -> None:
+    plain, averaged = tmp_path / "plain", tmp_path / "averaged"
+    at_checkpoint: dict[int, list[np.ndarray]] = {}
+
+    def keep(csv_path: Path) -> None:
+        policy = csv_path.with_name("policy.json")
+        at_checkpoint[load_policy(policy).provenance["iterations"]] = _layers(policy)
+
+    run_ppo(_settings(plain), say=lambda line: None, on_checkpoint=keep)
+    stop = StopRequest()
+
+    def say(line: str) -> None:
+        if line.startswith("iteration 3/"):
+            stop.request(signal.SIGTERM)
+
+    run_ppo(_settings(averaged, average_from=1), stop, say=say)  # stopped after checkpoint 2
+    settings, state = read_checkpoint(averaged)
+    assert settings.average_from == 1
+    run_ppo(settings, resume=state, say=lambda line: None)
+    for a, b in zip(_layers(averaged / "policy.json"), at_checkpoint[4], strict=True):
+        np.testing.assert_array_equal(a, b)  # averaging does not change the run
+    mean = averaged / "policy_mean.json"
+    for got, two, four in zip(_layers(mean), at_checkpoint[2], at_checkpoint[4], strict=True):
+        np.testing.assert_array_equal(got, (two + four) / 2)  # checkpoints 2 and 4, not 0
+    assert load_policy(mean).provenance["mean_of_iterations"] == [2, 4]
+    rows = _rows(averaged)
+    assert [r["mean_of"] for r in rows] == ["", "1", "2"]
+    e = evaluate_policy(mean, "flat", 1, 20000)
+    assert float(rows[-1]["mean_validation_distance_m"]) == pytest.approx(e.distance[0], abs=1e-3)
+    assert not (plain / "policy_mean.json").exists()
+
+
 def test_widening_keeps_the_policy_and_the_file_records_its_layers(tmp_path: Path) -> None:
     start = load_policy(SNOWBOARDER)
     layers = [(np.asarray(x["weight"]), np.asarray(x["bias"])) for x in start.params["layers"]]
