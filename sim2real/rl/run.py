@@ -150,7 +150,8 @@ def run_ppo(
         if on_checkpoint is not None:
             on_checkpoint(csv_path)
         of_mean = (
-            f"; the mean of {learner.mean.count} checkpoints {mean_validation[0]:.1f} m, "
+            f"; the mean of {learner.mean.count} checkpoint"
+            f"{'' if learner.mean.count == 1 else 's'} {mean_validation[0]:.1f} m, "
             f"{mean_validation[1]} without a fall"
             if averaging
             else ""
