@@ -109,7 +109,8 @@ BOARD_START = character_dir("snowboarder") / "policy_start.json"
 
 def test_the_snowboarders_policy_is_the_ppo_run_it_records() -> None:
     """policy.json: a fresh 64-unit network that reads the joints, trained by
-    `sim2real ppo snowboarder`; its file says which checkpoint of that run it is."""
+    `sim2real ppo snowboarder`: the mean of that run's networks at its checkpoints from
+    ``--average-from`` to the end (policy_mean.json), and its file says which."""
     policy = load_policy(BOARD)
     provenance = policy.provenance
     argv = shlex.split(provenance["command"])
@@ -126,7 +127,17 @@ def test_the_snowboarders_policy_is_the_ppo_run_it_records() -> None:
     )
     assert settings["seed"] == int(argv[argv.index("--seed") + 1])
     assert provenance["iterations"] % settings["checkpoint_every"] == 0
-    assert provenance["iterations"] <= settings["iterations"]
+    assert (
+        provenance["iterations"]
+        == settings["iterations"]
+        == int(argv[argv.index("--iterations") + 1])
+    )
+    first = int(argv[argv.index("--average-from") + 1])
+    assert settings["average_from"] == first
+    every = settings["checkpoint_every"]
+    assert provenance["mean_of_iterations"] == list(
+        range(first, provenance["iterations"] + 1, every)
+    )
     task = load_policy(BOARD_CMA).hyperparameters["observation_names"]
     names = policy.hyperparameters["observation_names"]
     assert names[: len(task)] == task and "L_knee" in names and "R_ankle" in names
