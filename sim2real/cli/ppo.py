@@ -185,7 +185,7 @@ def register(sub: SubParsers) -> None:
 def run_ppo_command(args: argparse.Namespace) -> int:
     """Run ``ppo``; exit status (128 + the signal's number when stopped by one)."""
     from sim2real.anneal.interrupt import StopRequest, install_stop
-    from sim2real.rl.run import run_ppo
+    from sim2real.rl.run import MEAN_POLICY, run_ppo
     from sim2real.rl.settings import PpoSettings
     from sim2real.sim.terrain import check_terrain
 
@@ -253,8 +253,8 @@ def run_ppo_command(args: argparse.Namespace) -> int:
         f"{summary.validation_distance_m or 0.0:.1f} m, {summary.validation_up} of "
         f"{settings.validate_trials} without a fall"
     )
-    if (Path(out) / "policy_mean.json").is_file() and settings.average_from is not None:
-        print(f"{out}/policy_mean.json: the mean of the checkpoints' networks (ppo.csv's mean_*)")
+    if settings.average_from is not None and (Path(out) / MEAN_POLICY).is_file():
+        print(f"{out}/{MEAN_POLICY}: the mean of the checkpoints' networks (ppo.csv's mean_*)")
     return 0
 
 

@@ -18,7 +18,7 @@ from sim2real.controllers.registry import policy_settings
 from sim2real.errors import ConfigError
 from sim2real.optim.ppo import Adam, Batch, Mlp, PpoConfig, ppo_update
 from sim2real.policy.policy_file import load_policy, save_policy
-from sim2real.rl.average import WeightMean
+from sim2real.rl.average import Layers, WeightMean
 from sim2real.rl.settings import PpoSettings
 from sim2real.sim.character import (
     Character,
@@ -29,8 +29,6 @@ from sim2real.sim.character import (
     policy_params,
 )
 from sim2real.sim.observations import QPOS, QVEL
-
-Layers = list[tuple[np.ndarray, np.ndarray]]
 
 
 def policy_layers(params: dict[str, Any]) -> Layers:

@@ -101,7 +101,6 @@ def run_ppo(
         before = float(resume.get("seconds", 0.0))
     lines = csv_lines_upto(csv_path, iteration) if resume is not None else [",".join(CSV_COLUMNS)]
     validation: tuple[float | None, int | None] = (None, None)
-    mean_validation: tuple[float, int] = (0.0, 0)
     saved = iteration  # the iteration of the last checkpoint
     started = time.monotonic() - before
     stats: dict[str, float] = {}
@@ -118,14 +117,16 @@ def run_ppo(
         return float(np.mean(e.distance)), int(np.sum(~(e.fell | e.diverged)))
 
     def checkpoint() -> None:
-        nonlocal validation, saved, mean_validation
+        nonlocal validation, saved
         validation = validate(learner.write_policy(out / "policy.json", iteration))
         up = validation[1]
         averaging = settings.average_from is not None and iteration >= settings.average_from
+        mean_validation = None
         if averaging:
             learner.mean.add(learner.actor.layers, iteration)
-            mean_path = learner.write_policy(out / MEAN_POLICY, iteration, averaged=True)
-            mean_validation = validate(mean_path)
+            mean_validation = validate(
+                learner.write_policy(out / MEAN_POLICY, iteration, averaged=True)
+            )
         row = {
             "iteration": iteration,
             "episodes": rollouts.episode_count,
@@ -137,7 +138,7 @@ def run_ppo(
             "validation_trials": settings.validate_trials,
             "seconds": round(time.monotonic() - started, 1),
         }
-        if averaging:
+        if mean_validation is not None:
             row["mean_of"] = learner.mean.count
             row["mean_validation_distance_m"] = round(mean_validation[0], 3)
             row["mean_validation_up"] = mean_validation[1]
@@ -153,7 +154,7 @@ def run_ppo(
             f"; the mean of {learner.mean.count} checkpoint"
             f"{'' if learner.mean.count == 1 else 's'} {mean_validation[0]:.1f} m, "
             f"{mean_validation[1]} without a fall"
-            if averaging
+            if mean_validation is not None
             else ""
         )
         say(
