@@ -91,6 +91,14 @@ def register(sub: SubParsers) -> None:
         "worth 8 m of path)",
     )
     ppo.add_argument(
+        "--speed-cap",
+        type=positive_float,
+        metavar="M_PER_S",
+        help="the path counts toward the reward only up to this speed, and what a step "
+        "travels beyond it counts against it (the path's reward peaks at this speed; "
+        "default: no cap, all of the path counts)",
+    )
+    ppo.add_argument(
         "--gamma",
         type=_unit_interval,
         default=0.997,
@@ -215,6 +223,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             steps=args.steps,
             seed=args.seed,
             alive=args.alive,
+            speed_cap=args.speed_cap,
             gamma=args.gamma,
             std=args.std,
             lr_actor=args.lr,
@@ -304,6 +313,7 @@ RUN_FLAGS = (
     "--steps",
     "--seed",
     "--alive",
+    "--speed-cap",
     "--gamma",
     "--std",
     "--lr",

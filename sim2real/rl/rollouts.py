@@ -6,8 +6,9 @@ start drawn as ``evaluate`` draws its trials (heading, speed, joint noise). Acti
 sampled around the actor's pre-tanh outputs; the simulation gets their tanh. Reward per
 control step: the path the root travelled [m] plus ``alive`` [m/s] times the control
 period (times ``reward_scale``, which keeps the critic's values near 1), so a fall costs
-what the ride would still have earned; an episode that reaches its length is
-truncated, its last state's value bootstrapped.
+what the ride would still have earned; with ``speed_cap``, the path beyond that speed
+counts against the reward instead (``path_reward``); an episode that reaches its length
+is truncated, its last state's value bootstrapped.
 """
 
 from __future__ import annotations
@@ -22,6 +23,16 @@ from sim2real.sim.observations import NamedObservations
 from sim2real.sim.scene import load_scene
 
 RECENT = 200  # episodes the progress figures average over
+
+
+def path_reward(step: np.ndarray, dt: float, speed_cap: float | None) -> np.ndarray:
+    """The path term of a control step's reward [m]: the path ``step`` [m] travelled in
+    ``dt`` [s]; with ``speed_cap`` [m/s], the path up to ``speed_cap * dt`` minus what
+    it went beyond that, so the term is largest at that speed and falls off above it."""
+    if speed_cap is None:
+        return step
+    limit = speed_cap * dt
+    return np.minimum(step, limit) - np.maximum(step - limit, 0.0)
 
 
 class Rollouts:
@@ -98,7 +109,7 @@ class Rollouts:
             )
             step = np.where(result.diverged, 0.0, step)
             self.path += step
-            reward = (step + s.alive * dt) * s.reward_scale
+            reward = (path_reward(step, dt, s.speed_cap) + s.alive * dt) * s.reward_scale
             truncated, terminated = result.truncated, result.terminated
             if truncated.any():  # the state after the step, before any reset
                 last = self._value(learner.features(result.observation))

@@ -18,6 +18,9 @@ class PpoSettings:
         iterations: PPO iterations; each collects ``steps`` control steps of every simulation.
         seed: the one random generator's seed (starts, sampling, critic, minibatches).
         alive: reward [m/s] for staying up, on top of the path [m].
+        speed_cap: with it [m/s], a control step's path counts up to ``speed_cap`` times
+            the control period, and what it travels beyond that counts against it (the
+            path reward peaks at that speed; None: the whole path counts).
         gamma, lam: discount per control step and GAE's lambda.
         std: the sampling's initial standard deviation (of the pre-tanh outputs).
         warmup: iterations that train the critic alone, before the actor moves.
@@ -50,6 +53,7 @@ class PpoSettings:
     steps: int = 128
     seed: int = 0
     alive: float = 8.0
+    speed_cap: float | None = None
     gamma: float = 0.997
     lam: float = 0.95
     std: float = 0.3
