@@ -44,6 +44,14 @@ def register(sub: SubParsers) -> None:
         help="length of the recording (default 10 s) or of the viewer session",
     )
     play.add_argument(
+        "--fps",
+        type=positive_float,
+        default=30.0,
+        help="--record's frames per second, about (default 30: a frame every few control "
+        "steps; the simulation steps at the policy's control rate whatever it is; at most "
+        "one frame a control step)",
+    )
+    play.add_argument(
         "--size",
         type=positive_int,
         nargs=2,
@@ -69,7 +77,7 @@ def run_play(args: argparse.Namespace) -> int:
     if args.record is not None:
         seconds = args.seconds or 10.0
         bar = tqdm(
-            total=round(seconds / playback.character.config.control_dt),
+            total=playback.frame_count(seconds, args.fps),
             unit="frame",
             desc="render",
             file=sys.stderr,
@@ -81,13 +89,17 @@ def run_play(args: argparse.Namespace) -> int:
                 seconds,
                 *args.size,
                 progress=lambda k, n: bar.update(1),
+                fps=args.fps,
             )
         except ImportError as exc:
             raise ConfigError("video needs the viz extra: pip install 'sim2real[viz]'") from exc
         finally:
             bar.close()
-        length = frames * playback.character.config.control_dt
-        print(f"wrote {args.record}: {frames} frames, {length:g} s")
+        frame_dt = playback.frame_stride(args.fps) * playback.character.config.control_dt
+        print(
+            f"wrote {args.record}: {frames} frames at {1.0 / frame_dt:.3g} fps, "
+            f"{frames * frame_dt:g} s"
+        )
         return 0
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         raise ConfigError(

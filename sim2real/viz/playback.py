@@ -80,8 +80,11 @@ class Playback:
         width: int = 640,
         height: int = 480,
         progress: Callable[[int, int], None] | None = None,
+        fps: float = 30.0,
     ) -> int:
-        """Render ``seconds`` of playback at the control rate into an MP4; returns frames."""
+        """Render ``seconds`` of playback into an MP4 at about ``fps`` frames a second:
+        a frame every ``frame_stride(fps)`` control steps (the simulation still steps
+        at its control rate); returns the frames written."""
         import imageio.v2 as imageio
 
         out = Path(out)
@@ -90,22 +93,34 @@ class Playback:
         model = self.model
         width = min(width, model.vis.global_.offwidth)
         height = min(height, model.vis.global_.offheight)
-        fps = round(1.0 / self.character.config.control_dt)
+        stride = self.frame_stride(fps)
+        video_fps = 1.0 / (stride * self.character.config.control_dt)
         camera = _tracking_camera(model, self.character.scene.root_body_id)
-        n_frames = max(1, round(seconds * fps))
+        n_frames = self.frame_count(seconds, fps)
         with (
             mujoco.Renderer(model, height, width) as renderer,
             imageio.get_writer(
-                str(out), fps=fps, codec="libx264", quality=7, macro_block_size=8
+                str(out), fps=video_fps, codec="libx264", quality=7, macro_block_size=8
             ) as writer,
         ):
             for frame in range(n_frames):
-                self.control_step()
+                for _ in range(stride):
+                    self.control_step()
                 renderer.update_scene(self.data, camera)
                 writer.append_data(renderer.render())
                 if progress:
                     progress(frame + 1, n_frames)
         return n_frames
+
+    def frame_stride(self, fps: float) -> int:
+        """Control steps between two video frames for about ``fps`` frames a second (at
+        least 1: never more frames than control steps)."""
+        return max(1, round(1.0 / (fps * self.character.config.control_dt)))
+
+    def frame_count(self, seconds: float, fps: float) -> int:
+        """The frames ``record`` writes for ``seconds`` [s] at about ``fps``."""
+        step = self.frame_stride(fps) * self.character.config.control_dt
+        return max(1, round(seconds / step))
 
     # --- the viewer --------------------------------------------------------------------
 

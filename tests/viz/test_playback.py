@@ -45,15 +45,26 @@ def test_record_writes_a_playable_mp4_of_the_walk(tmp_path: Path) -> None:
     import imageio.v2 as imageio
 
     out = tmp_path / "spider.mp4"
-    assert (
-        main(["play", str(SHIPPED), "--record", str(out), "--seconds", "1", "--size", "160", "128"])
-        == 0
-    )
+    small = ["--seconds", "1", "--size", "160", "128"]
+    assert main(["play", str(SHIPPED), "--record", str(out), *small, "--fps", "50"]) == 0
     reader = imageio.get_reader(str(out))
-    assert reader.get_meta_data()["fps"] == 50
+    assert reader.get_meta_data()["fps"] == 50  # the spider's control rate: every step
     frames = [reader.get_data(i) for i in range(reader.count_frames())]
     assert len(frames) == 50 and frames[0].shape[:2] == (128, 160)
     assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 1.0  # it moves
+    default = tmp_path / "default.mp4"
+    assert main(["play", str(SHIPPED), "--record", str(default), *small]) == 0
+    reader = imageio.get_reader(str(default))
+    assert reader.get_meta_data()["fps"] == 25  # about 30: every second control step
+    last = reader.get_data(reader.count_frames() - 1)
+    assert reader.count_frames() == 25
+
+    def off(a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.abs(a.astype(int) - b.astype(int)).mean())
+
+    # the same moment of the same walk, up to the video's coding: nearer the full-rate
+    # video's last frame than its frame one control step before
+    assert off(last, frames[-1]) < off(last, frames[-2])
 
 
 def test_record_needs_an_mp4_name(tmp_path: Path) -> None:
@@ -145,7 +156,7 @@ def test_live_annealing_refreshes_the_plot_and_a_clip(tmp_path: Path) -> None:
     )
     assert (live / "anneal.png").stat().st_size > 1000
     reader = imageio.get_reader(str(live / "best.mp4"))
-    assert reader.count_frames() == 100  # 2 s at the 50 Hz control rate
+    assert reader.count_frames() == 50  # 2 s at 25 fps: every second 50 Hz control step
     assert not list(live.glob(".*partial*"))
 
 
