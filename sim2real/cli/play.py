@@ -95,7 +95,7 @@ def run_play(args: argparse.Namespace) -> int:
             raise ConfigError("video needs the viz extra: pip install 'sim2real[viz]'") from exc
         finally:
             bar.close()
-        frame_dt = playback.frame_stride(args.fps) * playback.character.config.control_dt
+        frame_dt = playback.frame_period(args.fps)
         print(
             f"wrote {args.record}: {frames} frames at {1.0 / frame_dt:.3g} fps, "
             f"{frames * frame_dt:g} s"

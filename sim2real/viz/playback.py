@@ -94,13 +94,16 @@ class Playback:
         width = min(width, model.vis.global_.offwidth)
         height = min(height, model.vis.global_.offheight)
         stride = self.frame_stride(fps)
-        video_fps = 1.0 / (stride * self.character.config.control_dt)
         camera = _tracking_camera(model, self.character.scene.root_body_id)
         n_frames = self.frame_count(seconds, fps)
         with (
             mujoco.Renderer(model, height, width) as renderer,
             imageio.get_writer(
-                str(out), fps=video_fps, codec="libx264", quality=7, macro_block_size=8
+                str(out),
+                fps=1.0 / self.frame_period(fps),
+                codec="libx264",
+                quality=7,
+                macro_block_size=8,
             ) as writer,
         ):
             for frame in range(n_frames):
@@ -117,10 +120,14 @@ class Playback:
         least 1: never more frames than control steps)."""
         return max(1, round(1.0 / (fps * self.character.config.control_dt)))
 
+    def frame_period(self, fps: float) -> float:
+        """The time between two of ``record``'s frames at about ``fps`` [s]: a whole
+        number of control periods."""
+        return self.frame_stride(fps) * self.character.config.control_dt
+
     def frame_count(self, seconds: float, fps: float) -> int:
         """The frames ``record`` writes for ``seconds`` [s] at about ``fps``."""
-        step = self.frame_stride(fps) * self.character.config.control_dt
-        return max(1, round(seconds / step))
+        return max(1, round(seconds / self.frame_period(fps)))
 
     # --- the viewer --------------------------------------------------------------------
 
