@@ -99,6 +99,15 @@ def register(sub: SubParsers) -> None:
         "default: no cap, all of the path counts)",
     )
     ppo.add_argument(
+        "--start-speed",
+        type=non_negative_float,
+        nargs=2,
+        metavar=("LOW", "HIGH"),
+        help="the training episodes' start speeds [m/s], drawn uniformly (default: the "
+        "task's [evaluate] speed, e.g. 2 4 for the snowboarder; validation keeps those); "
+        "e.g. 2 12 gives the speeds a ride reaches late as many samples as the early ones",
+    )
+    ppo.add_argument(
         "--gamma",
         type=_unit_interval,
         default=0.997,
@@ -224,6 +233,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             seed=args.seed,
             alive=args.alive,
             speed_cap=args.speed_cap,
+            start_speed=_start_speed(args.start_speed),
             gamma=args.gamma,
             std=args.std,
             lr_actor=args.lr,
@@ -265,6 +275,16 @@ def run_ppo_command(args: argparse.Namespace) -> int:
     if settings.average_from is not None and (Path(out) / MEAN_POLICY).is_file():
         print(f"{out}/{MEAN_POLICY}: the mean of the checkpoints' networks (ppo.csv's mean_*)")
     return 0
+
+
+def _start_speed(given: list[float] | None) -> tuple[float, float] | None:
+    """``--start-speed LOW HIGH`` as (low, high) [m/s], checked; None when not given."""
+    if given is None:
+        return None
+    low, high = given
+    if low > high:
+        raise ConfigError(f"--start-speed {low:g} {high:g}: LOW is above HIGH; give LOW HIGH")
+    return (low, high)
 
 
 #: flags that shape a fresh network (a policy file brings its own)
@@ -314,6 +334,7 @@ RUN_FLAGS = (
     "--seed",
     "--alive",
     "--speed-cap",
+    "--start-speed",
     "--gamma",
     "--std",
     "--lr",

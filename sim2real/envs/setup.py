@@ -56,16 +56,21 @@ def build_character(
 
 
 def draw_start(
-    character: Character, rng: np.random.Generator, n: int
+    character: Character,
+    rng: np.random.Generator,
+    n: int,
+    speed_range: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, StartOffsets]:
     """n starts as ``evaluate`` draws its trials (uniform joint noise of ``[evaluate]
-    init_noise_rad``, heading, lean and speed where the task.toml sets them), from ``rng``."""
+    init_noise_rad``, heading, lean and speed where the task.toml sets them), from ``rng``;
+    ``speed_range`` [m/s] (low, high), when given, replaces the task's start speeds."""
     cfg = character.config
     joints = len(character.scene.joint_names)
     noise = rng.uniform(-1.0, 1.0, (n, joints)) * cfg.init_noise_rad
     yaw = rng.uniform(-1.0, 1.0, n) * cfg.start_heading_rad
     roll = rng.uniform(-1.0, 1.0, n) * cfg.start_lean_rad
-    speed = np.full(n, np.nan) if cfg.start_speed is None else rng.uniform(*cfg.start_speed, n)
+    speeds = cfg.start_speed if speed_range is None else speed_range
+    speed = np.full(n, np.nan) if speeds is None else rng.uniform(*speeds, n)
     return noise, StartOffsets(yaw, roll, speed)
 
 

@@ -84,8 +84,9 @@ def read_checkpoint(out: Path) -> tuple[PpoSettings, dict[str, Any]]:
         known = {f.name for f in fields(PpoSettings)}
         raw = {k: v for k, v in data["settings"].items() if k in known}
         raw["critic_hidden"] = tuple(raw.get("critic_hidden", (64, 64)))
-        if raw.get("hidden") is not None:
-            raw["hidden"] = tuple(raw["hidden"])
+        for key in ("hidden", "start_speed"):
+            if raw.get(key) is not None:
+                raw[key] = tuple(raw[key])
         raw["out"] = str(out)
         settings = PpoSettings(**raw)
         for key in ("iteration", "episodes", "finished", "rng"):

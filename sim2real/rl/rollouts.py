@@ -2,7 +2,8 @@
 
 ``layouts`` simulations are stepped together (envs/episodes.py's BatchEpisodes, one
 ``mujoco.batch``), simulation k on the layout of terrain seed k, each episode from a
-start drawn as ``evaluate`` draws its trials (heading, speed, joint noise). Actions are
+start drawn as ``evaluate`` draws its trials (heading, speed, joint noise; ``start_speed``
+replaces the task's speeds). Actions are
 sampled around the actor's pre-tanh outputs; the simulation gets their tanh. Reward per
 control step: the path the root travelled [m] plus ``alive`` [m/s] times the control
 period (times ``reward_scale``, which keeps the critic's values near 1), so a fall costs
@@ -76,7 +77,7 @@ class Rollouts:
         self.path[:] = 0.0
 
     def _reset(self, ids: np.ndarray) -> np.ndarray:
-        noise, start = draw_start(self.character, self.rng, len(ids))
+        noise, start = draw_start(self.character, self.rng, len(ids), self.settings.start_speed)
         return self.episodes.reset(ids, noise, start)
 
     def _value(self, x: np.ndarray) -> np.ndarray:

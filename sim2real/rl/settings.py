@@ -21,6 +21,9 @@ class PpoSettings:
         speed_cap: with it [m/s], a control step's path counts up to ``speed_cap`` times
             the control period, and what it travels beyond that counts against it (the
             path reward peaks at that speed; None: the whole path counts).
+        start_speed: the training episodes' start speeds [m/s] (low, high), drawn uniformly
+            (None: the task's ``[evaluate] speed``, as validation's); e.g. to give the
+            speeds a ride reaches late more samples than the rides that get there do.
         gamma, lam: discount per control step and GAE's lambda.
         std: the sampling's initial standard deviation (of the pre-tanh outputs).
         warmup: iterations that train the critic alone, before the actor moves.
@@ -54,6 +57,7 @@ class PpoSettings:
     seed: int = 0
     alive: float = 8.0
     speed_cap: float | None = None
+    start_speed: tuple[float, float] | None = None
     gamma: float = 0.997
     lam: float = 0.95
     std: float = 0.3

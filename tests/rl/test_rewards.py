@@ -1,4 +1,5 @@
-"""The path term of PPO's reward (rl/rollouts.py ``path_reward``) and ``--speed-cap``."""
+"""What PPO's training rides are rewarded for and start from: the path term of the reward
+(rl/rollouts.py ``path_reward``), ``--speed-cap`` and ``--start-speed``."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ import numpy as np
 import pytest
 
 from sim2real.cli.main import main
+from sim2real.envs.setup import draw_start
 from sim2real.policy.policy_file import load_policy
 from sim2real.rl.rollouts import path_reward
+from sim2real.sim.character import load_character
 
 ROOT = Path(__file__).resolve().parents[2]
 SNOWBOARDER = ROOT / "models" / "snowboarder" / "policy_cma.json"
@@ -49,3 +52,33 @@ def test_a_capped_run_records_its_cap_and_learns_from_other_rewards(tmp_path: Pa
     assert exc.value.code == 2
     assert main(["ppo", "--resume", str(tmp_path / "capped"), "--speed-cap", "3"]) == 2
     assert "drop --speed-cap" in capsys.readouterr().err
+
+
+def test_a_start_speed_range_replaces_only_the_tasks_start_speeds() -> None:
+    board = load_character("snowboarder")
+    assert board.config.start_speed == (2.0, 4.0)  # the task's [evaluate] speed
+    noise, task = draw_start(board, np.random.default_rng(3), 200)
+    noise_fast, fast = draw_start(board, np.random.default_rng(3), 200, (8.0, 12.0))
+    assert task.speed.min() >= 2.0 and task.speed.max() <= 4.0
+    assert fast.speed.min() >= 8.0 and fast.speed.max() <= 12.0
+    assert fast.speed.max() - fast.speed.min() > 3.0  # drawn across the range
+    np.testing.assert_array_equal(noise_fast, noise)  # the other draws are the task's
+    np.testing.assert_array_equal(fast.yaw, task.yaw)
+
+
+def test_a_run_records_its_start_speeds_and_resumes_with_them(tmp_path: Path, capsys) -> None:
+    assert _run(tmp_path / "plain") == 0
+    assert _run(tmp_path / "fast", "--start-speed", "6", "8") == 0
+    plain = load_policy(tmp_path / "plain" / "policy.json")
+    fast = load_policy(tmp_path / "fast" / "policy.json")
+    assert plain.provenance["settings"]["start_speed"] is None
+    assert fast.provenance["settings"]["start_speed"] == [6.0, 8.0]
+    assert fast.params != plain.params  # the same run but its starts
+    assert main(["ppo", "--resume", str(tmp_path / "fast"), "--iterations", "4", "--quiet"]) == 0
+    resumed = load_policy(tmp_path / "fast" / "policy.json")
+    assert resumed.provenance["settings"]["start_speed"] == [6.0, 8.0]
+    capsys.readouterr()
+    assert _run(tmp_path / "backwards", "--start-speed", "8", "6") == 2
+    assert "LOW is above HIGH" in capsys.readouterr().err
+    assert main(["ppo", "--resume", str(tmp_path / "fast"), "--start-speed", "1", "2"]) == 2
+    assert "drop --start-speed" in capsys.readouterr().err
