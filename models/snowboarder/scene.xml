@@ -24,4 +24,17 @@
     <light pos="0 0 5" dir="0 0 -1" directional="true"/>
     <geom name="floor" size="0 0 0.05" type="plane" material="snow" friction="0.6 0.005 0.0001"/>
   </worldbody>
+
+  <sensor>
+    <!-- each servo's torque [N m], as a real servo reports its load (a Dynamixel's Present
+         Current): inputs a policy may read (`sim2real ppo snowboarder --observe
+         L_knee_force:400`). Sensors do not change the physics; they live here, not in
+         snowboarder.xml, so the policies made for that file (its model_sha256) still load -->
+    <actuatorfrc name="hip_bend_force" actuator="hip_bend_act"/>
+    <actuatorfrc name="hip_twist_force" actuator="hip_twist_act"/>
+    <actuatorfrc name="L_knee_force" actuator="L_knee_act"/>
+    <actuatorfrc name="R_knee_force" actuator="R_knee_act"/>
+    <actuatorfrc name="L_ankle_force" actuator="L_ankle_act"/>
+    <actuatorfrc name="R_ankle_force" actuator="R_ankle_act"/>
+  </sensor>
 </mujoco>

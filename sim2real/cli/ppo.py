@@ -40,8 +40,8 @@ def register(sub: SubParsers) -> None:
         "ppo",
         help="train an MLP policy (snowboarder, cyclist) by PPO on many layouts",
         description="Proximal policy optimization of a policy.json's network, or of a "
-        "fresh one (name the character; --hidden, --observe-joints and --control-dt shape "
-        "it): many "
+        "fresh one (name the character; --hidden, --observe-joints, --observe and "
+        "--control-dt shape it): many "
         "simulations at once, each on its own terrain layout, the network's outputs "
         "sampled around its mean; reward the path [m] plus --alive [m/s] for every second "
         "up, so a fall costs the ride it ends. Every --checkpoint-every iterations it "
@@ -149,6 +149,15 @@ def register(sub: SubParsers) -> None:
         "range) and rate (by 5 rad/s), after the task's inputs",
     )
     ppo.add_argument(
+        "--observe",
+        nargs="+",
+        metavar="NAME:SCALE",
+        help="a fresh network's further inputs, each a feature the task offers divided by "
+        "SCALE, after the task's (and --observe-joints') inputs: e.g. the snowboarder's "
+        "servo torques, `--observe L_knee_force:400 R_knee_force:400` [N m] (its "
+        "scene.xml's <actuatorfrc> sensors; a task's features: models/<name>/README.md)",
+    )
+    ppo.add_argument(
         "--control-dt",
         type=positive_float,
         metavar="SECONDS",
@@ -247,6 +256,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             seconds=args.episode_seconds,
             hidden=None if args.hidden is None else tuple(args.hidden),
             observe_joints=args.observe_joints,
+            observe=_observe(args.observe),
             control_dt=args.control_dt,
             average_from=args.average_from,
             command="sim2real " + shlex.join(args.argv),
@@ -277,6 +287,25 @@ def run_ppo_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _observe(given: list[str] | None) -> tuple[tuple[str, float], ...]:
+    """``--observe NAME:SCALE ...`` as (name, scale) pairs, checked (the names are checked
+    against the task's features when the network is made)."""
+    pairs = []
+    for item in given or ():
+        name, sep, value = item.rpartition(":")
+        try:
+            scale = float(value)
+        except ValueError:
+            scale = float("nan")
+        if not sep or not name or not scale > 0.0 or scale == float("inf"):
+            raise ConfigError(
+                f"--observe {item}: give NAME:SCALE with a positive SCALE in the feature's "
+                "units, e.g. --observe L_knee_force:400"
+            )
+        pairs.append((name, scale))
+    return tuple(pairs)
+
+
 def _start_speed(given: list[float] | None) -> tuple[float, float] | None:
     """``--start-speed LOW HIGH`` as (low, high) [m/s], checked; None when not given."""
     if given is None:
@@ -288,7 +317,7 @@ def _start_speed(given: list[float] | None) -> tuple[float, float] | None:
 
 
 #: flags that shape a fresh network (a policy file brings its own)
-FRESH_FLAGS = ("--hidden", "--observe-joints", "--control-dt")
+FRESH_FLAGS = ("--hidden", "--observe-joints", "--observe", "--control-dt")
 
 
 def _init(args: argparse.Namespace) -> str:
@@ -342,6 +371,7 @@ RUN_FLAGS = (
     "--widen",
     "--hidden",
     "--observe-joints",
+    "--observe",
     "--control-dt",
     "--critic-joints",
     "--checkpoint-every",

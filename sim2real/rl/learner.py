@@ -118,10 +118,12 @@ def _from_policy(source: Path) -> Start:
     )
 
 
-def fresh_inputs(character: Character, joints: bool) -> tuple[tuple[str, ...], tuple[float, ...]]:
+def fresh_inputs(
+    character: Character, joints: bool, extra: tuple[tuple[str, float], ...] = ()
+) -> tuple[tuple[str, ...], tuple[float, ...]]:
     """A fresh network's inputs and their scales: the task's, then, with ``joints``, each
     actuated joint's angle (scaled by its half range [rad]) and rate (5 rad/s) that the
-    task's do not already hold."""
+    task's do not already hold, then each (name, scale) of ``extra`` not already there."""
     controller = character.controller
     names = list(controller.observation_names)
     scale = [float(v) for v in controller.observation_scale]
@@ -132,6 +134,10 @@ def fresh_inputs(character: Character, joints: bool) -> tuple[tuple[str, ...], t
                 if name not in names:
                     names.append(name)
                     scale.append(value)
+    for name, value in extra:
+        if name not in names:
+            names.append(name)
+            scale.append(float(value))
     return tuple(names), tuple(scale)
 
 
@@ -146,7 +152,14 @@ def _fresh_network(s: PpoSettings, rng: np.random.Generator) -> Start:
             f"{s.init}: its task.toml has a {base.controller.type_name!r} controller; "
             "`sim2real ppo` trains MLP networks (the snowboarder's and the cyclist's)"
         )
-    names, scale = fresh_inputs(base, s.observe_joints)
+    offered = base.task.features()
+    unknown = [name for name, _ in s.observe if name not in offered]
+    if unknown:
+        raise ConfigError(
+            f"--observe {' '.join(unknown)}: not a feature of the {s.init} task; it offers "
+            f"{', '.join(offered)}"
+        )
+    names, scale = fresh_inputs(base, s.observe_joints, s.observe)
     overrides: dict[str, Any] = {
         "observations": names,
         "observation_scale": scale,

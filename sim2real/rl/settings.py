@@ -42,6 +42,9 @@ class PpoSettings:
         critic_hidden: the critic's hidden layer sizes.
         hidden: a fresh network's hidden layer sizes (None: the task's).
         observe_joints: a fresh network also reads each actuated joint's angle and rate.
+        observe: a fresh network's further inputs, (name, scale) each: any feature the task
+            offers (e.g. a named sensor of the model, ``L_knee_force`` [N m]), divided by
+            its scale, after the task's and the joints'.
         control_dt: a fresh network's control period [s] (None: the task's).
         average_from: from the checkpoint at this iteration on, each checkpoint's network
             is added to a running mean (rl/average.py), written as DIR/policy_mean.json
@@ -78,6 +81,7 @@ class PpoSettings:
     critic_hidden: tuple[int, ...] = field(default=(64, 64))
     hidden: tuple[int, ...] | None = None
     observe_joints: bool = False
+    observe: tuple[tuple[str, float], ...] = ()
     control_dt: float | None = None
     average_from: int | None = None
 

@@ -275,3 +275,26 @@ def test_sigint_keeps_the_last_checkpoint_and_exits_130(tmp_path: Path) -> None:
     assert "checkpoint of iteration 0 stands" in stdout
     assert json.loads((out / "checkpoint.json").read_text())["iteration"] == 0
     assert load_policy(out / "policy.json").provenance["iterations"] == 0
+
+
+def test_a_fresh_network_reads_the_features_observe_names(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "torques"
+    observe = (("L_knee_force", 400.0), ("R_knee_force", 400.0))
+    settings = _settings(out, hidden=(3,), observe=observe, iterations=2, seed=4)
+    run_ppo(replace(settings, init="snowboarder"), say=lambda line: None)
+    policy = load_policy(out / "policy.json")
+    task = load_policy(SNOWBOARDER).hyperparameters["observation_names"]
+    assert policy.hyperparameters["observation_names"] == [*task, "L_knee_force", "R_knee_force"]
+    assert policy.hyperparameters["observation_scale"][-2:] == [400.0, 400.0]
+    assert read_checkpoint(out)[0].observe == observe
+    assert evaluate_policy(out / "policy.json", "flat", 1, 20000).time[0] > 0
+    fresh = ["snowboarder", "--terrain", "flat", "--iterations", "1", "--quiet"]
+    assert _cli(*fresh, "--out", str(tmp_path / "b1"), "--observe", "L_knee_force") == 2
+    assert "give NAME:SCALE" in capsys.readouterr().err
+    assert _cli(*fresh, "--out", str(tmp_path / "b2"), "--observe", "L_knee_force:0") == 2
+    assert "positive SCALE" in capsys.readouterr().err
+    assert _cli(*fresh, "--out", str(tmp_path / "b3"), "--observe", "knee_load:400") == 2
+    assert "--observe knee_load: not a feature" in capsys.readouterr().err
+    given = ["--out", str(tmp_path / "b4"), "--observe", "L_knee_force:400"]
+    assert _cli(str(SNOWBOARDER), *given) == 2
+    assert "--observe shape a fresh network" in capsys.readouterr().err

@@ -49,7 +49,7 @@ class _Recording:
 
 def test_a_rangefinder_is_indexed_and_observed_by_both_loops(looking_board: Path) -> None:
     board = load_character(looking_board)
-    assert board.scene.task_index().sensor_adr == {"look": 0}
+    assert board.scene.task_index().sensor_adr["look"] == 0  # then scene.xml's torques
     assert board.task.observation_names[-1] == "look"
     # standing on flat snow at home the ray meets the snow about 5 cm below the site
     episodes = BatchEpisodes(board, 1, threads=1, observations=("look", "speed"))
@@ -65,3 +65,28 @@ def test_a_rangefinder_is_indexed_and_observed_by_both_loops(looking_board: Path
     # a control step later the environment hands over that step's reading
     step = episodes.step(np.zeros((1, board.scene.model.nu)))
     assert step.observation[0, 0] == pytest.approx(0.05, abs=0.01)
+
+
+FORCES = ("hip_bend_force", "hip_twist_force", "L_knee_force", "R_knee_force")
+FORCES += ("L_ankle_force", "R_ankle_force")
+
+
+def test_the_snowboarders_torque_sensors_read_each_servos_torque_in_both_loops() -> None:
+    """scene.xml's <actuatorfrc> sensors: each servo's torque [N m], as stepped by one
+    MjData and by the batched episodes PPO trains on, the same numbers."""
+    import mujoco
+
+    board = load_character("snowboarder")
+    assert set(FORCES) <= set(board.scene.task_index().sensor_adr)
+    episodes = BatchEpisodes(board, 1, threads=1, observations=FORCES)
+    episodes.reset(np.array([0]))
+    actions = np.array([[0.5, -0.3, 0.8, -0.8, 0.4, -0.2]])  # of each servo's half range
+    batched = episodes.step(actions).observation[0]
+    model = board.scene.model
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, board.scene.home_key_id)
+    data.ctrl[:] = episodes.targets(actions)[0]
+    mujoco.mj_step(model, data, episodes.n_substeps)
+    np.testing.assert_allclose(batched, data.actuator_force, rtol=1e-9, atol=1e-9)
+    assert np.all(np.abs(batched) > 1.0)  # every servo pushes toward its new target
+    assert np.all(np.abs(batched) <= [300, 300, 400, 400, 400, 400])  # within forcerange
