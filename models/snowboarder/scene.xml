@@ -27,9 +27,10 @@
 
   <sensor>
     <!-- each servo's torque [N m], as a real servo reports its load (a Dynamixel's Present
-         Current): inputs a policy may read (`sim2real ppo snowboarder --observe
-         L_knee_force:400`). Sensors do not change the physics; they live here, not in
-         snowboarder.xml, so the policies made for that file (its model_sha256) still load -->
+         Current; sim2real's deploy loop does not read it yet): inputs a policy may read in
+         simulation (`sim2real ppo snowboarder --observe L_knee_force:400`). Sensors do not
+         change the physics; they live here, not in snowboarder.xml, so the policies made
+         for that file (its model_sha256) still load -->
     <actuatorfrc name="hip_bend_force" actuator="hip_bend_act"/>
     <actuatorfrc name="hip_twist_force" actuator="hip_twist_act"/>
     <actuatorfrc name="L_knee_force" actuator="L_knee_act"/>

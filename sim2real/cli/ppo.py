@@ -4,6 +4,7 @@ file or afresh."""
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 from dataclasses import replace
 from pathlib import Path
@@ -38,6 +39,7 @@ def register(sub: SubParsers) -> None:
     """Add ``ppo`` to the CLI's subcommands."""
     ppo = sub.add_parser(
         "ppo",
+        allow_abbrev=False,  # a resume refuses run flags by their full names
         help="train an MLP policy (snowboarder, cyclist) by PPO on many layouts",
         description="Proximal policy optimization of a policy.json's network, or of a "
         "fresh one (name the character; --hidden, --observe-joints, --observe and "
@@ -104,8 +106,9 @@ def register(sub: SubParsers) -> None:
         nargs=2,
         metavar=("LOW", "HIGH"),
         help="the training episodes' start speeds [m/s], drawn uniformly (default: the "
-        "task's [evaluate] speed, e.g. 2 4 for the snowboarder; validation keeps those); "
-        "e.g. 2 12 gives the speeds a ride reaches late as many samples as the early ones",
+        "task's [evaluate] speed, 2 4 for the snowboarder, or the home keyframe's where it "
+        "sets none; validation keeps those). With 2 12 the speeds a ride reaches late are "
+        "sampled as often as its early ones",
     )
     ppo.add_argument(
         "--gamma",
@@ -151,11 +154,13 @@ def register(sub: SubParsers) -> None:
     ppo.add_argument(
         "--observe",
         nargs="+",
+        action="extend",
         metavar="NAME:SCALE",
         help="a fresh network's further inputs, each a feature the task offers divided by "
-        "SCALE, after the task's (and --observe-joints') inputs: e.g. the snowboarder's "
-        "servo torques, `--observe L_knee_force:400 R_knee_force:400` [N m] (its "
-        "scene.xml's <actuatorfrc> sensors; a task's features: models/<name>/README.md)",
+        "SCALE, after the task's (and --observe-joints') inputs, none of which it may "
+        "repeat: e.g. the snowboarder's servo torques, `--observe L_knee_force:400 "
+        "R_knee_force:400` [N m] (its scene.xml's <actuatorfrc> sensors; a task's "
+        "features: models/<name>/README.md, or a wrong name's error lists them)",
     )
     ppo.add_argument(
         "--control-dt",
@@ -296,8 +301,8 @@ def _observe(given: list[str] | None) -> tuple[tuple[str, float], ...]:
         try:
             scale = float(value)
         except ValueError:
-            scale = float("nan")
-        if not sep or not name or not scale > 0.0 or scale == float("inf"):
+            scale = math.nan
+        if not sep or not name or not (math.isfinite(scale) and scale > 0.0):
             raise ConfigError(
                 f"--observe {item}: give NAME:SCALE with a positive SCALE in the feature's "
                 "units, e.g. --observe L_knee_force:400"

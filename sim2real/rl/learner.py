@@ -8,6 +8,7 @@ policy's inputs and, with ``critic_joints``, every actuated joint's angle and ra
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -123,7 +124,8 @@ def fresh_inputs(
 ) -> tuple[tuple[str, ...], tuple[float, ...]]:
     """A fresh network's inputs and their scales: the task's, then, with ``joints``, each
     actuated joint's angle (scaled by its half range [rad]) and rate (5 rad/s) that the
-    task's do not already hold, then each (name, scale) of ``extra`` not already there."""
+    task's do not already hold, then each (name, scale) of ``extra`` (``check_observe``
+    refuses one already there)."""
     controller = character.controller
     names = list(controller.observation_names)
     scale = [float(v) for v in controller.observation_scale]
@@ -135,16 +137,51 @@ def fresh_inputs(
                     names.append(name)
                     scale.append(value)
     for name, value in extra:
-        if name not in names:
-            names.append(name)
-            scale.append(float(value))
+        names.append(name)
+        scale.append(float(value))
     return tuple(names), tuple(scale)
 
 
+def check_observe(character: Character, s: PpoSettings) -> None:
+    """Refuse an ``s.observe`` input the task does not offer, one given twice or already
+    among the network's inputs (the task's, or ``--observe-joints'``), or a scale that is
+    not a positive number.
+
+    Raises:
+        ConfigError: naming the input and what to do.
+    """
+    features = getattr(character.task, "features", None)
+    offered = list(features()) if callable(features) else []
+    held, _ = fresh_inputs(character, s.observe_joints)
+    seen: set[str] = set()
+    for name, scale in s.observe:
+        if name not in offered:
+            raise ConfigError(
+                f"--observe {name}: not a feature of the {s.init} task; it offers "
+                f"{', '.join(offered) or 'none by name'}"
+            )
+        if name in held or name in seen:
+            raise ConfigError(
+                f"--observe {name}: the network reads it already (the task's inputs, "
+                "--observe-joints' or an earlier --observe); drop it"
+            )
+        if not (math.isfinite(scale) and scale > 0.0):
+            raise ConfigError(
+                f"--observe {name}:{scale:g}: the scale must be a positive number in the "
+                "feature's units"
+            )
+        seen.add(name)
+
+
 def _fresh_network(s: PpoSettings, rng: np.random.Generator) -> Start:
-    """A new MLP for the character ``s.init``: the task's network, or with ``s.hidden``
-    and ``s.observe_joints`` other layers and more inputs, its weights drawn by ``rng``
-    as the task's ``init_scale`` says, at ``s.control_dt`` (None: the task's)."""
+    """A new MLP for the character ``s.init``: the task's network, or with ``s.hidden``,
+    ``s.observe_joints`` and ``s.observe`` other layers and more inputs, its weights drawn
+    by ``rng`` as the task's ``init_scale`` says, at ``s.control_dt`` (None: the task's).
+
+    Raises:
+        ConfigError: the task's network is not an MLP, or ``check_observe`` refuses an
+            input.
+    """
     folder = character_dir(s.init)
     base = load_character(folder, "flat", 0, control_dt=s.control_dt)
     if base.controller.type_name != "mlp":
@@ -152,13 +189,7 @@ def _fresh_network(s: PpoSettings, rng: np.random.Generator) -> Start:
             f"{s.init}: its task.toml has a {base.controller.type_name!r} controller; "
             "`sim2real ppo` trains MLP networks (the snowboarder's and the cyclist's)"
         )
-    offered = base.task.features()
-    unknown = [name for name, _ in s.observe if name not in offered]
-    if unknown:
-        raise ConfigError(
-            f"--observe {' '.join(unknown)}: not a feature of the {s.init} task; it offers "
-            f"{', '.join(offered)}"
-        )
+    check_observe(base, s)
     names, scale = fresh_inputs(base, s.observe_joints, s.observe)
     overrides: dict[str, Any] = {
         "observations": names,
@@ -178,8 +209,8 @@ class Learner:
     the critic's first weights (and later the minibatches).
 
     Raises:
-        ConfigError: the policy or the task is not an MLP one, an unknown character, or
-            --widen on a deeper network.
+        ConfigError: the policy or the task is not an MLP one, an unknown character,
+            --widen on a deeper network, or an --observe input the task does not offer.
         PolicyMismatchError: a policy for another version of the character's model.
     """
 

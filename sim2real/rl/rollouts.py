@@ -18,6 +18,7 @@ import numpy as np
 
 from sim2real.envs.episodes import BatchEpisodes
 from sim2real.envs.setup import draw_start
+from sim2real.errors import ConfigError
 from sim2real.optim.ppo import Batch, gae, gaussian_logp
 from sim2real.rl.learner import Learner, critic_names, critic_scale
 from sim2real.sim.observations import NamedObservations
@@ -41,6 +42,10 @@ class Rollouts:
 
     def __init__(self, learner: Learner, rng: np.random.Generator) -> None:
         s = learner.settings
+        if s.start_speed is not None and not 0.0 <= s.start_speed[0] <= s.start_speed[1]:
+            raise ConfigError(
+                f"start speeds {s.start_speed} [m/s]: give (low, high) with 0 <= low <= high"
+            )
         self.settings, self.learner, self.rng = s, learner, rng
         character = learner.character
         self.character = character

@@ -22,8 +22,8 @@ class PpoSettings:
             the control period, and what it travels beyond that counts against it (the
             path reward peaks at that speed; None: the whole path counts).
         start_speed: the training episodes' start speeds [m/s] (low, high), drawn uniformly
-            (None: the task's ``[evaluate] speed``, as validation's); e.g. to give the
-            speeds a ride reaches late more samples than the rides that get there do.
+            (None: the task's ``[evaluate] speed``, as validation's); e.g. (2, 12), so
+            that the speeds a ride reaches late are sampled as often as its early ones.
         gamma, lam: discount per control step and GAE's lambda.
         std: the sampling's initial standard deviation (of the pre-tanh outputs).
         warmup: iterations that train the critic alone, before the actor moves.
@@ -43,8 +43,9 @@ class PpoSettings:
         hidden: a fresh network's hidden layer sizes (None: the task's).
         observe_joints: a fresh network also reads each actuated joint's angle and rate.
         observe: a fresh network's further inputs, (name, scale) each: any feature the task
-            offers (e.g. a named sensor of the model, ``L_knee_force`` [N m]), divided by
-            its scale, after the task's and the joints'.
+            offers that the network does not read already (e.g. a named sensor of the
+            model, ``L_knee_force`` [N m]), divided by its scale, after the task's and the
+            joints' (rl/learner.py ``check_observe``).
         control_dt: a fresh network's control period [s] (None: the task's).
         average_from: from the checkpoint at this iteration on, each checkpoint's network
             is added to a running mean (rl/average.py), written as DIR/policy_mean.json

@@ -294,7 +294,44 @@ def test_a_fresh_network_reads_the_features_observe_names(tmp_path: Path, capsys
     assert _cli(*fresh, "--out", str(tmp_path / "b2"), "--observe", "L_knee_force:0") == 2
     assert "positive SCALE" in capsys.readouterr().err
     assert _cli(*fresh, "--out", str(tmp_path / "b3"), "--observe", "knee_load:400") == 2
-    assert "--observe knee_load: not a feature" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--observe knee_load: not a feature" in err and "R_ankle_force" in err  # offered
+    for twice in (["speed:10"], ["L_knee_force:400", "L_knee_force:100"]):
+        assert _cli(*fresh, "--out", str(tmp_path / "b5"), "--observe", *twice) == 2
+        assert "reads it already" in capsys.readouterr().err
+    given = ["--out", str(tmp_path / "b6"), "--observe-joints", "--observe", "L_knee:0.3"]
+    assert _cli(*fresh, *given) == 2
+    assert "--observe L_knee: the network reads it already" in capsys.readouterr().err
     given = ["--out", str(tmp_path / "b4"), "--observe", "L_knee_force:400"]
     assert _cli(str(SNOWBOARDER), *given) == 2
     assert "--observe shape a fresh network" in capsys.readouterr().err
+    assert main(["ppo", "--resume", str(out), "--observe", "L_ankle_force:400"]) == 2
+    assert "drop --observe" in capsys.readouterr().err
+
+
+def test_observe_given_twice_adds_both_and_abbreviated_flags_are_refused(capsys) -> None:
+    from sim2real.cli.main import build_parser
+
+    args = build_parser().parse_args(
+        ["ppo", "snowboarder", "--observe", "L_knee_force:400", "--observe", "R_knee_force:400"]
+    )
+    assert args.observe == ["L_knee_force:400", "R_knee_force:400"]
+    with pytest.raises(SystemExit) as exc:  # a resume must see the flags it refuses
+        build_parser().parse_args(["ppo", "--resume", "runs/x", "--start", "1", "2"])
+    assert exc.value.code == 2
+
+
+def test_a_checkpoint_from_before_the_start_speed_and_observe_settings_loads(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "old"
+    run_ppo(_settings(out, iterations=2), say=lambda line: None)
+    path = out / "checkpoint.npz"
+    with np.load(path) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    state = json.loads(str(arrays["state"]))
+    del state["settings"]["start_speed"], state["settings"]["observe"]
+    arrays["state"] = np.array(json.dumps(state))
+    np.savez(path, **arrays)
+    settings, _ = read_checkpoint(out)
+    assert settings.start_speed is None and settings.observe == ()
