@@ -101,6 +101,16 @@ def register(sub: SubParsers) -> None:
         "default: no cap, all of the path counts)",
     )
     ppo.add_argument(
+        "--penalize",
+        nargs="+",
+        action="extend",
+        metavar="NAME:WEIGHT",
+        help="each control step's reward loses WEIGHT [m/s per the feature's unit squared] "
+        "times the square of the task's feature NAME: shaping toward a posture, e.g. "
+        "`--penalize edge:30 head_across:300` (30 m/s at 1 rad of edge, 3 m/s with the "
+        "head 0.1 m off the board's centre line; default none)",
+    )
+    ppo.add_argument(
         "--start-speed",
         type=non_negative_float,
         nargs=2,
@@ -247,6 +257,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             seed=args.seed,
             alive=args.alive,
             speed_cap=args.speed_cap,
+            penalize=_pairs("--penalize", args.penalize, "WEIGHT", "edge:30"),
             start_speed=_start_speed(args.start_speed),
             gamma=args.gamma,
             std=args.std,
@@ -261,7 +272,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             seconds=args.episode_seconds,
             hidden=None if args.hidden is None else tuple(args.hidden),
             observe_joints=args.observe_joints,
-            observe=_observe(args.observe),
+            observe=_pairs("--observe", args.observe, "SCALE", "L_knee_force:400"),
             control_dt=args.control_dt,
             average_from=args.average_from,
             command="sim2real " + shlex.join(args.argv),
@@ -292,22 +303,23 @@ def run_ppo_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _observe(given: list[str] | None) -> tuple[tuple[str, float], ...]:
-    """``--observe NAME:SCALE ...`` as (name, scale) pairs, checked (the names are checked
-    against the task's features when the network is made)."""
+def _pairs(
+    flag: str, given: list[str] | None, label: str, example: str
+) -> tuple[tuple[str, float], ...]:
+    """``FLAG NAME:VALUE ...`` as (name, value) pairs with positive values, checked (the
+    names are checked against the task's features when the run starts)."""
     pairs = []
     for item in given or ():
-        name, sep, value = item.rpartition(":")
+        name, sep, text = item.rpartition(":")
         try:
-            scale = float(value)
+            value = float(text)
         except ValueError:
-            scale = math.nan
-        if not sep or not name or not (math.isfinite(scale) and scale > 0.0):
+            value = math.nan
+        if not sep or not name or not (math.isfinite(value) and value > 0.0):
             raise ConfigError(
-                f"--observe {item}: give NAME:SCALE with a positive SCALE in the feature's "
-                "units, e.g. --observe L_knee_force:400"
+                f"{flag} {item}: give NAME:{label} with a positive {label}, e.g. {flag} {example}"
             )
-        pairs.append((name, scale))
+        pairs.append((name, value))
     return tuple(pairs)
 
 
@@ -368,6 +380,7 @@ RUN_FLAGS = (
     "--seed",
     "--alive",
     "--speed-cap",
+    "--penalize",
     "--start-speed",
     "--gamma",
     "--std",

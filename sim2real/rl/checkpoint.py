@@ -87,7 +87,8 @@ def read_checkpoint(out: Path) -> tuple[PpoSettings, dict[str, Any]]:
         for key in ("hidden", "start_speed"):
             if raw.get(key) is not None:
                 raw[key] = tuple(raw[key])
-        raw["observe"] = tuple((str(n), float(v)) for n, v in raw.get("observe", ()))
+        for key in ("observe", "penalize"):
+            raw[key] = tuple((str(n), float(v)) for n, v in raw.get(key, ()))
         raw["out"] = str(out)
         settings = PpoSettings(**raw)
         for key in ("iteration", "episodes", "finished", "rng"):

@@ -8,7 +8,8 @@ sampled around the actor's pre-tanh outputs; the simulation gets their tanh. Rew
 control step: the path the root travelled [m] plus ``alive`` [m/s] times the control
 period (times ``reward_scale``, which keeps the critic's values near 1), so a fall costs
 what the ride would still have earned; with ``speed_cap``, the path beyond that speed
-counts against the reward instead (``path_reward``); an episode that reaches its length
+counts against the reward instead (``path_reward``); with ``penalize``, less each named
+feature's square times its weight (``posture_penalty``); an episode that reaches its length
 is truncated, its last state's value bootstrapped.
 """
 
@@ -37,6 +38,14 @@ def path_reward(step: np.ndarray, dt: float, speed_cap: float | None) -> np.ndar
     return np.minimum(step, limit) - np.maximum(step - limit, 0.0)
 
 
+def posture_penalty(features: np.ndarray, weights: np.ndarray, dt: float) -> np.ndarray:
+    """What ``penalize`` takes from a control step's reward [m]: the sum over features of
+    weight [m/s per unit squared] times the feature's square, times ``dt`` [s]; (N, F)
+    ``features``, a simulation that diverged (not finite) costs nothing here."""
+    features = np.where(np.isfinite(features), features, 0.0)
+    return (features**2 @ weights) * dt
+
+
 class Rollouts:
     """The run's simulations, the episodes in flight and the last RECENT that ended."""
 
@@ -60,6 +69,9 @@ class Rollouts:
         if s.layouts > 1 and s.terrain != "flat":
             others = [load_scene(character.config, s.terrain, k).model for k in range(1, s.layouts)]
             self.episodes.batch.set_models([character.scene.model, *others])  # layout 0 loaded
+        names = tuple(name for name, _ in s.penalize)
+        self.penalized = NamedObservations(character, names) if names else None
+        self.penalty_weights = np.array([weight for _, weight in s.penalize])
         extra = critic_names(character, s.critic_joints)
         self.critic_observations = NamedObservations(character, extra) if extra else None
         self.critic_scale = critic_scale(character, s.critic_joints)
@@ -115,7 +127,11 @@ class Rollouts:
             )
             step = np.where(result.diverged, 0.0, step)
             self.path += step
-            reward = (path_reward(step, dt, s.speed_cap) + s.alive * dt) * s.reward_scale
+            reward = path_reward(step, dt, s.speed_cap) + s.alive * dt
+            if self.penalized is not None:  # the state after the step, before any reset
+                posture = self.penalized.observe(ep.state())
+                reward = reward - posture_penalty(posture, self.penalty_weights, dt)
+            reward = reward * s.reward_scale
             truncated, terminated = result.truncated, result.terminated
             if truncated.any():  # the state after the step, before any reset
                 last = self._value(learner.features(result.observation))

@@ -21,6 +21,10 @@ class PpoSettings:
         speed_cap: with it [m/s], a control step's path counts up to ``speed_cap`` times
             the control period, and what it travels beyond that counts against it (the
             path reward peaks at that speed; None: the whole path counts).
+        penalize: (feature, weight) pairs: each control step's reward loses weight [m/s
+            per the feature's unit squared] times the feature's square times the control
+            period, e.g. ``(("edge", 30.0),)``: 30 m/s at 1 rad of edge (shaping toward a
+            posture; () none).
         start_speed: the training episodes' start speeds [m/s] (low, high), drawn uniformly
             (None: the task's ``[evaluate] speed``, as validation's); e.g. (2, 12), so
             that the speeds a ride reaches late are sampled as often as its early ones.
@@ -61,6 +65,7 @@ class PpoSettings:
     seed: int = 0
     alive: float = 8.0
     speed_cap: float | None = None
+    penalize: tuple[tuple[str, float], ...] = ()
     start_speed: tuple[float, float] | None = None
     gamma: float = 0.997
     lam: float = 0.95

@@ -1,5 +1,5 @@
 """What PPO's training rides are rewarded for and start from: the path term of the reward
-(rl/rollouts.py ``path_reward``), ``--speed-cap`` and ``--start-speed``."""
+(rl/rollouts.py ``path_reward``), ``--speed-cap``, ``--penalize`` and ``--start-speed``."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from sim2real.cli.main import main
 from sim2real.envs.setup import draw_start
 from sim2real.policy.policy_file import load_policy
-from sim2real.rl.rollouts import path_reward
+from sim2real.rl.rollouts import path_reward, posture_penalty
 from sim2real.sim.character import load_character
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -82,3 +82,27 @@ def test_a_run_records_its_start_speeds_and_resumes_with_them(tmp_path: Path, ca
     assert "LOW is above HIGH" in capsys.readouterr().err
     assert main(["ppo", "--resume", str(tmp_path / "fast"), "--start-speed", "1", "2"]) == 2
     assert "drop --start-speed" in capsys.readouterr().err
+
+
+def test_the_posture_penalty_is_each_features_square_times_its_weight_and_period() -> None:
+    features = np.array([[0.1, 0.02], [0.0, 0.0], [np.nan, 0.1]])  # edge [rad], across [m]
+    weights = np.array([30.0, 300.0])  # [m/s per rad^2], [m/s per m^2]
+    got = posture_penalty(features, weights, 0.01)
+    np.testing.assert_allclose(got, [(30 * 0.01 + 300 * 4e-4) * 0.01, 0.0, 300 * 0.01 * 0.01])
+
+
+def test_a_penalized_run_records_its_weights_and_refuses_bad_ones(tmp_path: Path, capsys) -> None:
+    assert _run(tmp_path / "plain") == 0
+    assert _run(tmp_path / "flat", "--penalize", "edge:1000", "--penalize", "pitch:1000") == 0
+    plain = load_policy(tmp_path / "plain" / "policy.json")
+    flat = load_policy(tmp_path / "flat" / "policy.json")
+    assert plain.provenance["settings"]["penalize"] == []
+    assert flat.provenance["settings"]["penalize"] == [["edge", 1000.0], ["pitch", 1000.0]]
+    assert flat.params != plain.params  # the same run but its rewards
+    capsys.readouterr()
+    assert _run(tmp_path / "b1", "--penalize", "edge") == 2
+    assert "give NAME:WEIGHT with a positive WEIGHT" in capsys.readouterr().err
+    assert _run(tmp_path / "b2", "--penalize", "wobble:3") == 2
+    assert "unknown observation(s) wobble" in capsys.readouterr().err
+    assert main(["ppo", "--resume", str(tmp_path / "flat"), "--penalize", "edge:1"]) == 2
+    assert "drop --penalize" in capsys.readouterr().err
