@@ -29,7 +29,7 @@ from sim2real.sim.character import (
     policy_character_dir,
     policy_params,
 )
-from sim2real.sim.observations import QPOS, QVEL
+from sim2real.sim.observations import QPOS, QVEL, task_features
 
 
 def policy_layers(params: dict[str, Any]) -> Layers:
@@ -150,8 +150,7 @@ def check_observe(character: Character, s: PpoSettings) -> None:
     Raises:
         ConfigError: naming the input and what to do.
     """
-    features = getattr(character.task, "features", None)
-    offered = list(features()) if callable(features) else []
+    offered = task_features(character)
     held, _ = fresh_inputs(character, s.observe_joints)
     seen: set[str] = set()
     for name, scale in s.observe:

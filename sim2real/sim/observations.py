@@ -42,6 +42,13 @@ def default_observation_names(character: Character) -> tuple[str, ...]:
     )
 
 
+def task_features(character: Character) -> tuple[str, ...]:
+    """The names of the features ``character``'s task offers (the riders' named features;
+    () for a task that names none)."""
+    offered = getattr(character.task, "features", None)
+    return tuple(offered()) if callable(offered) else ()
+
+
 class NamedObservations:
     """Builds (B, len(names)) observations from a ``SimState``.
 
@@ -56,8 +63,7 @@ class NamedObservations:
         joints = list(scene.joint_names)
         dof_adr = model.jnt_dofadr[model.actuator_trnid[:, 0]]
         features = [n for n in self.names if not n.startswith((QPOS, QVEL))]
-        offered = getattr(character.task, "features", None)  # the riders' named features
-        valid = tuple(offered()) if callable(offered) else ()
+        valid = task_features(character)
 
         def known(name: str) -> bool:
             if name.startswith((QPOS, QVEL)):
