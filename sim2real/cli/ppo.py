@@ -42,8 +42,8 @@ def register(sub: SubParsers) -> None:
         allow_abbrev=False,  # a resume refuses run flags by their full names
         help="train an MLP policy (snowboarder, cyclist) by PPO on many layouts",
         description="Proximal policy optimization of a policy.json's network, or of a "
-        "fresh one (name the character; --hidden, --observe-joints, --observe and "
-        "--control-dt shape it): many "
+        "fresh one (name the character; --hidden, --observe-joints, --observe, "
+        "--loop-dofs and --control-dt shape it): many "
         "simulations at once, each on its own terrain layout, the network's outputs "
         "sampled around its mean; reward the path [m] plus --alive [m/s] for every second "
         "up, so a fall costs the ride it ends. Every --checkpoint-every iterations it "
@@ -173,6 +173,14 @@ def register(sub: SubParsers) -> None:
         "features: models/<name>/README.md, or a wrong name's error lists them)",
     )
     ppo.add_argument(
+        "--loop-dofs",
+        action="store_true",
+        help="a fresh network's outputs drive the degrees of freedom the model's closed "
+        "loops leave its servos instead of each servo: the snowboarder's four leg servos "
+        "move a loop of two (crouch and sway) through the front binding's weld, and targets "
+        "off those two only squeeze it; the policy file is an ordinary one",
+    )
+    ppo.add_argument(
         "--control-dt",
         type=positive_float,
         metavar="SECONDS",
@@ -273,6 +281,7 @@ def run_ppo_command(args: argparse.Namespace) -> int:
             hidden=None if args.hidden is None else tuple(args.hidden),
             observe_joints=args.observe_joints,
             observe=_pairs("--observe", args.observe, "SCALE", "L_knee_force:400"),
+            loop_dofs=args.loop_dofs,
             control_dt=args.control_dt,
             average_from=args.average_from,
             command="sim2real " + shlex.join(args.argv),
@@ -334,7 +343,7 @@ def _start_speed(given: list[float] | None) -> tuple[float, float] | None:
 
 
 #: flags that shape a fresh network (a policy file brings its own)
-FRESH_FLAGS = ("--hidden", "--observe-joints", "--observe", "--control-dt")
+FRESH_FLAGS = ("--hidden", "--observe-joints", "--observe", "--loop-dofs", "--control-dt")
 
 
 def _init(args: argparse.Namespace) -> str:
@@ -390,6 +399,7 @@ RUN_FLAGS = (
     "--hidden",
     "--observe-joints",
     "--observe",
+    "--loop-dofs",
     "--control-dt",
     "--critic-joints",
     "--checkpoint-every",

@@ -20,6 +20,7 @@ from sim2real.errors import ConfigError
 from sim2real.optim.ppo import Adam, Batch, Mlp, PpoConfig, ppo_update
 from sim2real.policy.policy_file import load_policy, save_policy
 from sim2real.rl.average import Layers, WeightMean
+from sim2real.rl.loop_dofs import fold_output, output_basis, project_output
 from sim2real.rl.settings import PpoSettings
 from sim2real.sim.character import (
     Character,
@@ -216,13 +217,24 @@ class Learner:
     def __init__(self, settings: PpoSettings, rng: np.random.Generator) -> None:
         self.settings = s = settings
         self.rng = rng
-        start = _from_policy(Path(s.init)) if is_policy_file(s.init) else _fresh_network(s, rng)
+        fresh = not is_policy_file(s.init)
+        if s.loop_dofs and not fresh:
+            raise ConfigError(
+                f"--loop-dofs: {s.init} has an output per servo; --loop-dofs trains a fresh "
+                "network (name the character)"
+            )
+        start = _fresh_network(s, rng) if fresh else _from_policy(Path(s.init))
         limit = start.weight_limit
         layers = widen_layers(start.layers, s.widen, rng, limit)
         overrides = {**start.overrides, "hidden": tuple(len(b) for _, b in layers[:-1])}
         self.character = load_character(
             start.folder, s.terrain, 0, controller_overrides=overrides, control_dt=start.control_dt
         )
+        #: M (servos x outputs) of ``--loop-dofs``: the servos' pre-tanh outputs are M
+        #: times the actor's (None: an output per servo)
+        self.output_basis = output_basis(self.character) if s.loop_dofs else None
+        if self.output_basis is not None:
+            layers = project_output(layers, self.output_basis)
         controller = self.character.controller
         self.observation_names = tuple(controller.observation_names)
         self.scale = np.asarray(controller.observation_scale, float)
@@ -242,13 +254,18 @@ class Learner:
             weight_limit=limit,
         )
 
+    def servo_outputs(self, u: np.ndarray) -> np.ndarray:
+        """The servos' pre-tanh outputs (B, servos) of the actor's (B, outputs) ``u``."""
+        return u if self.output_basis is None else u @ self.output_basis.T
+
     def features(self, obs: np.ndarray) -> np.ndarray:
         """The network's inputs: observations over their scales (as the MLP divides them)."""
         return obs / self.scale
 
     def params(self, layers: Layers | None = None) -> np.ndarray:
-        """The MLP controller's parameter vector of ``layers`` (None: the actor's mean)."""
-        layers = self.actor.layers if layers is None else layers
+        """The MLP controller's parameter vector of ``layers`` (None: the actor's mean),
+        the output basis of ``--loop-dofs`` folded into the last layer."""
+        layers = fold_output(self.actor.layers if layers is None else layers, self.output_basis)
         as_json = [{"weight": w.tolist(), "bias": b.tolist()} for w, b in layers]
         return self.character.controller.params_from_json({"layers": as_json})
 

@@ -4,7 +4,8 @@
 ``mujoco.batch``), simulation k on the layout of terrain seed k, each episode from a
 start drawn as ``evaluate`` draws its trials (heading, speed, joint noise; ``start_speed``
 replaces the task's speeds). Actions are
-sampled around the actor's pre-tanh outputs; the simulation gets their tanh. Reward per
+sampled around the actor's pre-tanh outputs; the simulation gets their tanh (with
+``loop_dofs``, of the servos' outputs they make: rl/loop_dofs.py). Reward per
 control step: the path the root travelled [m] plus ``alive`` [m/s] times the control
 period (times ``reward_scale``, which keeps the critic's values near 1), so a fall costs
 what the ride would still have earned; with ``speed_cap``, the path beyond that speed
@@ -120,7 +121,7 @@ class Rollouts:
             cx = self.critic_features(x)
             xs[t], us[t], logps[t], cxs[t] = x, u, gaussian_logp(mean, log_std, u), cx
             values[t] = learner.critic.forward(cx)[0][:, 0]
-            result = ep.step(np.tanh(u))
+            result = ep.step(np.tanh(learner.servo_outputs(u)))
             k = ep.k
             step = np.linalg.norm(
                 ep.trajectory[rows, k, :2] - ep.trajectory[rows, k - 1, :2], axis=1

@@ -50,6 +50,9 @@ class PpoSettings:
             offers that the network does not read already (e.g. a named sensor of the
             model, ``L_knee_force`` [N m]), divided by its scale, after the task's and the
             joints' (rl/learner.py ``check_observe``).
+        loop_dofs: a fresh network's outputs drive the degrees of freedom the model's
+            closed loops leave its servos (the snowboarder's legs: two for four servos),
+            not each servo (rl/loop_dofs.py); its policy file is an ordinary one.
         control_dt: a fresh network's control period [s] (None: the task's).
         average_from: from the checkpoint at this iteration on, each checkpoint's network
             is added to a running mean (rl/average.py), written as DIR/policy_mean.json
@@ -88,6 +91,7 @@ class PpoSettings:
     hidden: tuple[int, ...] | None = None
     observe_joints: bool = False
     observe: tuple[tuple[str, float], ...] = ()
+    loop_dofs: bool = False
     control_dt: float | None = None
     average_from: int | None = None
 
