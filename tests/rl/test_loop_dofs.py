@@ -3,7 +3,6 @@ freedom a model's closed loops leave its servos; the policy file stays an ordina
 
 from __future__ import annotations
 
-import signal
 from dataclasses import replace
 from pathlib import Path
 
@@ -11,7 +10,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim2real.anneal.interrupt import StopRequest
 from sim2real.cli.main import main
 from sim2real.errors import ConfigError
 from sim2real.policy.policy_file import load_policy
@@ -21,24 +19,10 @@ from sim2real.rl.run import run_ppo
 from sim2real.rl.settings import PpoSettings
 from sim2real.sim.character import load_character
 from sim2real.sim.evaluate import evaluate_policy
+from tests.rl.test_ppo_run import SMALL as PPO_SMALL
 
 LEGS = ["L_knee", "R_knee", "L_ankle", "R_ankle"]
-SMALL = dict(
-    terrain="flat",
-    layouts=2,
-    steps=8,
-    iterations=4,
-    checkpoint_every=2,
-    validate_trials=1,
-    warmup=1,
-    threads=1,
-    seconds=0.05,
-    minibatch=8,
-    epochs=2,
-    hidden=(3,),
-    observe_joints=True,
-    loop_dofs=True,
-)
+SMALL = {**PPO_SMALL, "layouts": 2, "hidden": (3,), "observe_joints": True, "loop_dofs": True}
 
 
 def _home(character):
@@ -133,23 +117,6 @@ def test_a_loop_dofs_run_writes_an_ordinary_policy_whose_targets_stay_on_the_loo
     assert np.abs(w).max() > 0.0 and np.allclose(onto @ w, w) and np.allclose(onto @ b, b)
     assert evaluate_policy(out / "policy.json", "flat", 1, 20000).time[0] > 0
     assert read_checkpoint(out)[0].loop_dofs
-
-
-def test_a_stopped_loop_dofs_run_resumed_ends_as_one_never_stopped(tmp_path: Path) -> None:
-    whole, stopped = tmp_path / "whole", tmp_path / "stopped"
-    run_ppo(_settings(whole), say=lambda line: None)
-    stop = StopRequest()
-
-    def say(line: str) -> None:
-        if line.startswith("iteration 3/"):
-            stop.request(signal.SIGTERM)
-
-    summary = run_ppo(_settings(stopped), stop, say=say)
-    assert summary.stopped and summary.iterations == 2
-    settings, state = read_checkpoint(stopped)
-    run_ppo(settings, resume=state, say=lambda line: None)
-    a, b = (load_policy(p / "policy.json").params for p in (whole, stopped))
-    assert a == b
 
 
 def test_loop_dofs_is_a_fresh_network_flag(tmp_path: Path, capsys) -> None:

@@ -71,16 +71,21 @@ def test_a_run_writes_a_policy_that_evaluates_its_log_and_its_checkpoint(tmp_pat
     assert settings == _settings(out) and state["iteration"] == 4
 
 
-def test_a_stopped_run_resumed_ends_as_one_never_stopped(tmp_path: Path) -> None:
+#: a fresh network whose outputs drive the snowboarder's loop (rl/loop_dofs.py)
+LOOP_DOFS = dict(init="snowboarder", hidden=(3,), observe_joints=True, loop_dofs=True)
+
+
+@pytest.mark.parametrize("network", [{}, LOOP_DOFS], ids=["fine-tune", "loop-dofs"])
+def test_a_stopped_run_resumed_ends_as_one_never_stopped(tmp_path: Path, network) -> None:
     whole, stopped = tmp_path / "whole", tmp_path / "stopped"
-    run_ppo(_settings(whole), say=lambda line: None)
+    run_ppo(replace(_settings(whole), **network), say=lambda line: None)
     stop = StopRequest()
 
     def say(line: str) -> None:
         if line.startswith("iteration 3/"):
             stop.request(signal.SIGTERM)
 
-    summary = run_ppo(_settings(stopped), stop, say=say)
+    summary = run_ppo(replace(_settings(stopped), **network), stop, say=say)
     assert summary.stopped and summary.iterations == 2  # the last checkpoint stands
     assert [int(r["iteration"]) for r in _rows(stopped)] == [0, 2]
     settings, state = read_checkpoint(stopped)
