@@ -71,16 +71,11 @@ def critic_names(character: Character, joints: bool) -> tuple[str, ...]:
 RATE_SCALE = 5.0
 
 
-def joint_half_ranges(character: Character) -> np.ndarray:
-    """Each actuated joint's half range [rad]: the scale of its angle among the inputs."""
-    return 0.5 * np.diff(character.scene.joint_range, axis=1)[:, 0]
-
-
 def critic_scale(character: Character, joints: bool) -> np.ndarray:
     """The scales of ``critic_names``: each joint's half range [rad], then 5 rad/s."""
     if not joints:
         return np.zeros(0)
-    half = joint_half_ranges(character)
+    half = character.scene.joint_half_range
     return np.ravel(np.column_stack([half, np.full(len(half), RATE_SCALE)]))
 
 
@@ -131,7 +126,7 @@ def fresh_inputs(
     names = list(controller.observation_names)
     scale = [float(v) for v in controller.observation_scale]
     if joints:
-        half = joint_half_ranges(character)
+        half = character.scene.joint_half_range
         for joint, half_range in zip(character.scene.joint_names, half, strict=True):
             for name, value in ((joint, float(half_range)), (f"{joint}_rate", RATE_SCALE)):
                 if name not in names:

@@ -82,8 +82,7 @@ def output_basis(character: Character) -> np.ndarray:
             f"--loop-dofs: {name}'s loops leave its servos {len(looped)} degrees of freedom, "
             "one per servo: there is nothing to reduce; drop --loop-dofs"
         )
-    half = 0.5 * np.diff(scene.joint_range, axis=1)[:, 0]
-    looped_half = half[looped]
+    looped_half = scene.joint_half_range[looped]
     out = np.zeros((len(servo_dofs), len(free) + basis.shape[1]))
     for column, i in enumerate(free):
         out[i, column] = 1.0

@@ -47,6 +47,11 @@ class Scene:
     home_key_id: int
 
     @property
+    def joint_half_range(self) -> np.ndarray:
+        """Each actuated joint's half range (n_joints,) [rad]."""
+        return 0.5 * np.diff(self.joint_range, axis=1)[:, 0]
+
+    @property
     def home_qpos(self) -> np.ndarray:
         return self.model.key_qpos[self.home_key_id].copy()
 
