@@ -143,6 +143,22 @@ class RideTask:
         adr = self.index.root_qvel_adr
         return np.hypot(state.qvel[:, adr], state.qvel[:, adr + 1])
 
+    def _root_velocity_along(self, axis: int, state: SimState) -> np.ndarray:
+        """The root's linear velocity [m/s] along its own ``axis`` (0 x, 1 y, 2 z): a free
+        joint's linear velocity is in world coordinates, the axes are the root's."""
+        adr = self.index.root_qvel_adr
+        velocity = state.qvel[:, adr : adr + 3]
+        return np.einsum("bi,bi->b", velocity, self._root_axes(state)[:, :, axis])
+
+    def _slip(self, state: SimState) -> np.ndarray:
+        """Sideslip [m/s]: the root's velocity along its own lateral (y) axis, > 0 toward
+        +y. A board that meets the snow slipping sideways catches its edge."""
+        return self._root_velocity_along(1, state)
+
+    def _sink(self, state: SimState) -> np.ndarray:
+        """The root's velocity [m/s] along its own up (z) axis, > 0 rising off the snow."""
+        return self._root_velocity_along(2, state)
+
     def _turn_accel(self, state: SimState) -> np.ndarray:
         """Centripetal acceleration [m/s^2] of the root's turn: speed times yaw rate, > 0
         turning left (the yaw rate is about the root's own up axis, so this is close while
@@ -261,7 +277,8 @@ class SnowboarderTask(RideTask):
     [rad]), ``edge_rate`` [rad/s] and ``speed`` [m/s]; ``pitch`` (the board's nose above
     the horizontal [rad]), ``pitch_rate`` [rad/s], ``heading`` (the board's yaw from the
     fall line, world +x [rad]) and ``yaw_rate`` [rad/s]; ``turn_accel`` (speed times yaw
-    rate [m/s^2], what a turn asks the rider to lean against); each joint's angle and rate
+    rate [m/s^2], what a turn asks the rider to lean against); ``slip`` and ``sink`` (the
+    board's velocity along its own lateral and up axes [m/s]); each joint's angle and rate
     (``L_ankle``, ``L_ankle_rate``, ..., ``RideTask.joint_features``); and each named
     one-value sensor's reading (``RideTask.sensor_features``).
     """
@@ -280,6 +297,8 @@ class SnowboarderTask(RideTask):
             "heading": self._heading,
             "yaw_rate": self._yaw_rate,
             "turn_accel": self._turn_accel,
+            "slip": self._slip,
+            "sink": self._sink,
             **self.joint_features(),
             **self.sensor_features(),
         }

@@ -80,6 +80,24 @@ def test_snowboarder_turn_accel_is_speed_times_yaw_rate() -> None:
     assert accel == pytest.approx(-2.0)
 
 
+def test_snowboarder_slip_and_sink_are_the_velocity_in_the_boards_frame() -> None:
+    task = SnowboarderTask(BOARD, ("slip", "sink", "speed"), INDEX)
+    # turned 0.5 rad left of the fall line, rolled 0.3 rad onto its edge, moving straight
+    # down the fall line at 4 m/s and 0.6 m/s up: the board's y axis is
+    # (-sin 0.5 cos 0.3, cos 0.5 cos 0.3, sin 0.3), its z axis (sin 0.5 sin 0.3,
+    # -cos 0.5 sin 0.3, cos 0.3)
+    turn = np.array([np.cos(0.25), 0.0, 0.0, np.sin(0.25)])
+    quat = quat_multiply(turn, _roll_quat(0.3))
+    slip, sink, speed = task.observe(_state(quat, [4.0, 0.0, 0.6, 0.0, 0.0, 0.0]))[0]
+    assert slip == pytest.approx(-4.0 * np.sin(0.5) * np.cos(0.3) + 0.6 * np.sin(0.3))
+    assert sink == pytest.approx(4.0 * np.sin(0.5) * np.sin(0.3) + 0.6 * np.cos(0.3))
+    assert speed == pytest.approx(4.0)  # the speed on the floor plane ignores the rise
+    # gliding along the board, nothing slips
+    along = [4.0 * np.cos(0.5), 4.0 * np.sin(0.5), 0.0, 0.0, 0.0, 0.0]
+    slip0, sink0, _ = task.observe(_state(turn, along))[0]
+    assert (slip0, sink0) == pytest.approx((0.0, 0.0), abs=1e-12)
+
+
 def test_snowboarder_falls_when_the_head_drops_or_the_board_turns_over() -> None:
     task = SnowboarderTask(BOARD, ("speed",), INDEX)
     assert not task.fallen(_state(_roll_quat(0.0), np.zeros(6)))[0]
