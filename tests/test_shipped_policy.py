@@ -108,8 +108,9 @@ BOARD_START = character_dir("snowboarder") / "policy_start.json"
 
 
 def test_the_snowboarders_policy_is_the_ppo_run_it_records() -> None:
-    """policy.json: a fresh 64-unit network that reads the joints, trained by
-    `sim2real ppo snowboarder`: the mean of that run's networks at its checkpoints from
+    """policy.json: a fresh 64-unit network that reads the joints and the board's
+    sideslip and sink (``--observe slip:1 sink:1``), trained by `sim2real ppo
+    snowboarder`: the mean of that run's networks at its checkpoints from
     ``--average-from`` to the end (policy_mean.json), and its file says which."""
     policy = load_policy(BOARD)
     provenance = policy.provenance
@@ -141,6 +142,11 @@ def test_the_snowboarders_policy_is_the_ppo_run_it_records() -> None:
     task = load_policy(BOARD_CMA).hyperparameters["observation_names"]
     names = policy.hyperparameters["observation_names"]
     assert names[: len(task)] == task and "L_knee" in names and "R_ankle" in names
+    observe = argv[argv.index("--observe") + 1 : argv.index("--control-dt")]
+    scales = dict(zip(names, policy.hyperparameters["observation_scale"], strict=True))
+    assert [name for name, _ in (o.split(":") for o in observe)] == ["slip", "sink"]
+    assert names[-2:] == ["slip", "sink"]
+    assert all(scales[name] == float(scale) for name, scale in (o.split(":") for o in observe))
     assert policy.model_sha256 == file_sha256(character_dir("snowboarder") / "snowboarder.xml")
 
 
