@@ -142,11 +142,11 @@ def test_the_snowboarders_policy_is_the_ppo_run_it_records() -> None:
     task = load_policy(BOARD_CMA).hyperparameters["observation_names"]
     names = policy.hyperparameters["observation_names"]
     assert names[: len(task)] == task and "L_knee" in names and "R_ankle" in names
-    observe = argv[argv.index("--observe") + 1 : argv.index("--control-dt")]
+    given = argv[argv.index("--observe") + 1 : argv.index("--control-dt")]
+    observe = [[name, float(scale)] for name, scale in (item.split(":") for item in given)]
     scales = dict(zip(names, policy.hyperparameters["observation_scale"], strict=True))
-    assert [name for name, _ in (o.split(":") for o in observe)] == ["slip", "sink"]
-    assert names[-2:] == ["slip", "sink"]
-    assert all(scales[name] == float(scale) for name, scale in (o.split(":") for o in observe))
+    assert [name for name, _ in observe] == names[-2:] == ["slip", "sink"]
+    assert observe == settings["observe"] == [[name, scales[name]] for name in names[-2:]]
     assert policy.model_sha256 == file_sha256(character_dir("snowboarder") / "snowboarder.xml")
 
 
